@@ -10,7 +10,12 @@ PKGS=(
   gnuplot-nox
   python3 python3-numpy python3-scipy python3-sklearn
 )
-if [[ "${FV_WITH_BROWSER:-0}" == 1 ]]; then PKGS+=(chromium nodejs npm wrk); fi
+if [[ "${FV_WITH_BROWSER:-0}" == 1 ]]; then
+  PKGS+=(chromium wrk)
+  # Node.js may come from another packaging (with npm bundled): only add what is missing.
+  command -v node >/dev/null || PKGS+=(nodejs)
+  command -v npm >/dev/null || PKGS+=(npm)
+fi
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
