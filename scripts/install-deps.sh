@@ -7,6 +7,7 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libeigen3-dev libsqlite3-dev sqlite3 nlohmann-json3-dev libcli11-dev
   libcpp-httplib-dev libfmt-dev libtomlplusplus-dev
+  libboost-dev
   gnuplot-nox
   python3 python3-numpy python3-scipy python3-sklearn
 )
