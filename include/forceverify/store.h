@@ -182,7 +182,8 @@ class TrialStore {
   Result<std::vector<StoredTrialSummary>> ListTrials(int64_t task_id, int64_t offset = 0,
                                                      int64_t limit = -1);
   // Streams a task's trials in processing order with their samples; stops at the first
-  // error the callback returns (and returns it).
+  // error the callback returns (and returns it). Reads one snapshot; the callback must not
+  // call this TrialStore (its mutex is held).
   Status ForEachTrial(int64_t task_id, const std::function<Status(const StoredTrial&)>& fn);
   Result<int64_t> CountTrials(int64_t task_id);
 
@@ -206,10 +207,19 @@ class TrialStore {
   // A verifier built by replaying the task's trials in order through Verifier::Record:
   // decided trials with their stored decision (truth: stored truth, else label), uncertain
   // and imported trials as verified with their current label; features are recomputed from
-  // the raw samples with options.features. Unlabelled undecided trials are skipped.
-  // kInvalidArgument naming the trial when an uncertain trial has no label or its features
-  // cannot be computed.
-  Result<Verifier> RebuildVerifier(int64_t task_id, const VerifierOptions& options);
+  // the raw samples with options.features. Trials without a label that were uncertain
+  // (verification pending: never Record()ed) or never decided (unlabelled imports) are
+  // skipped and counted in `info`. kInvalidArgument naming the trial when its features
+  // cannot be computed or Record refuses it. A label that arrives for a pending trial after
+  // later trials were processed is replayed at the trial's position (documented in STORE.md).
+  struct RebuildInfo {
+    int64_t replayed = 0;
+    int64_t skipped_pending = 0;     // uncertain, no label yet
+    int64_t skipped_unlabelled = 0;  // imported without label
+    int64_t next_seq = 0;            // seq the next inserted trial of the task gets
+  };
+  Result<Verifier> RebuildVerifier(int64_t task_id, const VerifierOptions& options,
+                                   RebuildInfo* info = nullptr);
 
  private:
   struct Impl;
