@@ -4,11 +4,14 @@
 #include <string>
 
 #include "forceverify/decision.h"
+#include "forceverify/gates.h"
 #include "format_util.h"
 
 namespace forceverify {
 
 Result<std::unique_ptr<DecisionRule>> ParseDecisionRule(std::string_view spec) {
+  // Gates (wilson:, cp:, ltt:, distance:, and conjunctions A+B): include/forceverify/gates.h.
+  if (IsGateSpec(spec)) return ParseGateRule(spec);
   const size_t colon = spec.find(':');
   const std::string_view name = spec.substr(0, colon);
   const std::string_view arg =
@@ -21,7 +24,7 @@ Result<std::unique_ptr<DecisionRule>> ParseDecisionRule(std::string_view spec) {
     }
     return std::make_unique<LValueRule>(*l);
   }
-  return InvalidArgument("unknown decision rule '" + std::string(spec) + "' (expected lvalue:L)");
+  return InvalidArgument("unknown decision rule '" + std::string(spec) + "' (expected lvalue:L, wilson:target=T, cp:target=T, ltt:alpha=A, distance:q=Q or A+B)");
 }
 
 }  // namespace forceverify
