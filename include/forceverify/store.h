@@ -207,7 +207,7 @@ class TrialStore {
   // A verifier built by replaying the task's trials in order through Verifier::Record:
   // decided trials with their stored decision (truth: stored truth, else label), uncertain
   // and imported trials as verified with their current label; features are recomputed from
-  // the raw samples with options.features. Trials without a label that were uncertain
+  // the raw samples of verified trials with options.features. Trials without a label that were uncertain
   // (verification pending: never Record()ed) or never decided (unlabelled imports) are
   // skipped and counted in `info`. kInvalidArgument naming the trial when its features
   // cannot be computed or Record refuses it. A label that arrives for a pending trial after

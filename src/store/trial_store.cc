@@ -834,13 +834,15 @@ Result<Verifier> TrialStore::RebuildVerifier(int64_t task_id, const VerifierOpti
     }
     Outcome outcome;
     outcome.trial_id = t.id;
-    auto features = ExtractFeatures(t.trace, options.features);
-    if (!features) {
-      return MakeError(features.error().code,
-                       fmt::format("{}: rebuilding from trial {} (seq {}): {}", where, t.id,
-                                   t.seq, features.error().message));
+    if (!decided) {  // only verified trials join the base set (as in ProcessOne)
+      auto features = ExtractFeatures(t.trace, options.features);
+      if (!features) {
+        return MakeError(features.error().code,
+                         fmt::format("{}: rebuilding from trial {} (seq {}): {}", where, t.id,
+                                     t.seq, features.error().message));
+      }
+      outcome.features = std::move(*features);
     }
-    outcome.features = std::move(*features);
     if (t.decision) {
       outcome.decision = t.decision->ToDecision();
     } else {
