@@ -49,13 +49,13 @@ Result<std::pair<double, double>> ParseTimeWindow(std::string_view text, std::st
   return out;
 }
 
-void AddDataOptions(CLI::App* cmd, DataOptions* options) {
+void AddDataOptions(CLI::App* cmd, DataOptions* options, const std::string& window_option) {
   cmd->add_option("--format", options->format,
                   "dataset format: auto, trial-csv, ur-rtde, wide-csv or npy")
       ->capture_default_str();
   cmd->add_option("--axis", options->axis, "force-torque axis: fx, fy, fz, mx, my or mz")
       ->capture_default_str();
-  cmd->add_option("--window", options->window,
+  cmd->add_option(window_option, options->window,
                   "time window START:END [s] relative to the first sample, END exclusive "
                   "(empty END or inf = to the end)")
       ->capture_default_str();

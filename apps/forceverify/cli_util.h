@@ -38,8 +38,11 @@ struct DataOptions {
 };
 
 // Registers --format, --axis, --window, --savgol, --reduce, --labels, --row-rate,
-// --rate-tolerance on `cmd`, writing into *options (which must outlive parsing).
-void AddDataOptions(CLI::App* cmd, DataOptions* options);
+// --rate-tolerance on `cmd`, writing into *options (which must outlive parsing). A command
+// that already uses --window for something else passes another name for the time window
+// (e.g. "--time-window").
+void AddDataOptions(CLI::App* cmd, DataOptions* options,
+                    const std::string& window_option = "--window");
 
 // The LoadOptions / FeatureParams the options describe; InvalidArgument naming the option.
 // Wide-CSV / NPY rows are given the chosen axis as channel name.
