@@ -211,6 +211,7 @@ void CaptureLoop::Stop() {
 
 void CaptureLoop::Run() {
   constexpr milliseconds kPoll{100};
+  constexpr uint64_t kHealthyPackages = 30000;
   int failures = 0;
   uint64_t handled_requests = 0;
   const bool on_call = options_.recorder.trigger.kind == Trigger::Kind::kCall;
@@ -227,6 +228,7 @@ void CaptureLoop::Run() {
     const SampleMapper mapper(client->output_names(), options_.recorder.trigger);
     auto recorder = Recorder::Create(options_.recorder);
     milliseconds silence{0};
+    uint64_t streamed = 0;
     std::optional<Error> lost;
     bool armed = !on_call;
     while (!stop_.load()) {
@@ -248,7 +250,8 @@ void CaptureLoop::Run() {
         break;
       }
       silence = milliseconds(0);
-      failures = 0;
+      // A connection that streamed for a minute (at 500 Hz) counts as healthy again.
+      if (++streamed == kHealthyPackages) failures = 0;
       if (!armed) continue;
       auto sample = mapper.Map(*package);
       if (!sample) {
@@ -271,6 +274,7 @@ void CaptureLoop::Run() {
       if (*done) {
         on_trial_(Finalize(options_, *recorder, *client));
         trials_.fetch_add(1);
+        failures = 0;
         recorder = Recorder::Create(options_.recorder);
         armed = !on_call;
       }

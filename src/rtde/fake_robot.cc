@@ -2,6 +2,7 @@
 
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <mutex>
 #include <fmt/format.h>
 
@@ -225,7 +226,8 @@ class Session {
   Result<bool> SendNextPackage() {
     if (opt_.close_after > 0 && k_ >= opt_.close_after) return false;
     const double rate = robot_.options.trace.sample_rate_hz;
-    const uint64_t tick = frequency_ == rate
+    // A trace read from timestamps has a rate like 499.99999999999994: the same as 500 Hz.
+    const uint64_t tick = std::abs(frequency_ - rate) <= 1e-6 * rate
                               ? k_
                               : static_cast<uint64_t>(static_cast<double>(k_) * rate / frequency_);
     if (!opt_.loop && tick >= robot_.length) return false;

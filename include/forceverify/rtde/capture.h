@@ -33,7 +33,9 @@ struct CaptureOptions {
   // When false, a trial with missing samples is an error (Corruption listing the gaps).
   bool allow_gaps = false;
   // Reconnect attempts after a lost connection (CaptureLoop; CaptureTrial retries only the
-  // initial connect), and the pause between attempts.
+  // initial connect), and the pause between attempts. CaptureLoop counts consecutive failures;
+  // the count restarts after a completed trial or 30000 packages (1 min at 500 Hz) on one
+  // connection.
   int max_reconnects = 3;
   std::chrono::milliseconds reconnect_delay{500};
 };
