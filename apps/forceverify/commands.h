@@ -13,6 +13,8 @@ void AddFeaturesCommand(CLI::App& app, int* exit_code);
 void AddClassifyCommand(CLI::App& app, int* exit_code);
 void AddSimulateCommand(CLI::App& app, int* exit_code);
 void AddExperimentCommand(CLI::App& app, int* exit_code);
+// `experiment gates` (cmd_experiment_gates.cc), registered by AddExperimentCommand.
+void AddExperimentGatesCommand(CLI::App* experiment, int* exit_code);
 void AddStoreCommand(CLI::App& app, int* exit_code);
 void AddServeCommand(CLI::App& app, int* exit_code);
 void AddCaptureCommands(CLI::App& app, int* exit_code);  // capture, fake-robot
