@@ -108,6 +108,7 @@ struct FakeArgs {
   bool accelerated = false;
   bool no_loop = false;
   uint64_t clients = 0;
+  double exit_after = 0.0;
   size_t signal_high = 0;
 };
 
@@ -175,7 +176,13 @@ Status RunFakeRobot(const FakeArgs& args) {
               trace->num_samples(), trace->sample_rate_hz, o.realtime ? "" : ", accelerated",
               zeroed.empty() ? "" : fmt::format(", {} streamed as zeros", fmt::join(zeroed, ",")).c_str());
   std::fflush(stdout);
+  const auto started = std::chrono::steady_clock::now();
   while (!g_stop.load() && (args.clients == 0 || (*robot)->clients_served() < args.clients)) {
+    if (args.exit_after > 0 &&
+        std::chrono::steady_clock::now() - started > std::chrono::duration<double>(args.exit_after)) {
+      std::printf("fake-robot: --exit-after %g s reached\n", args.exit_after);
+      break;
+    }
     std::this_thread::sleep_for(milliseconds(50));
   }
   (*robot)->Stop();
@@ -234,6 +241,7 @@ void AddCaptureCommands(CLI::App& app, int* exit_code) {
   fake->add_flag("--accelerated", fargs->accelerated, "Send as fast as possible (timestamps stay correct)");
   fake->add_flag("--no-loop", fargs->no_loop, "Close after one pass instead of cycling the trace");
   fake->add_option("--clients", fargs->clients, "Exit after serving N clients (0 = run until SIGINT)");
+  fake->add_option("--exit-after", fargs->exit_after, "Exit after this many seconds (0 = never)");
   fake->add_option("--signal-high", fargs->signal_high,
                    "Trigger outputs high for the first N samples of each cycle (0 = half)");
   fake->callback([fargs, exit_code] {
