@@ -33,7 +33,6 @@ struct CaptureArgs {
   bool no_pose = false;
   bool raw_wrench = false;
   bool modes = false;
-  bool allow_gaps = false;
   double timeout = 60.0;
   int reconnects = 3;
 };
@@ -69,7 +68,9 @@ Status RunCapture(const CaptureArgs& args) {
   o.record_pose = !args.no_pose;
   o.record_raw_wrench = args.raw_wrench;
   o.record_modes = args.modes;
-  o.allow_gaps = args.allow_gaps;
+  // A per-trial CSV has a uniform timeline, so a trial with dropped packages is never written:
+  // the error lists the gaps (count and positions) and the user records again.
+  o.allow_gaps = false;
   o.max_reconnects = args.reconnects;
   o.trigger_timeout = milliseconds(static_cast<int64_t>(args.timeout * 1000));
   o.client.on_text = [](const rtde::TextMessage& m) {
@@ -217,7 +218,6 @@ void AddCaptureCommands(CLI::App& app, int* exit_code) {
   cmd->add_flag("--no-pose", args->no_pose, "Do not record actual_TCP_pose");
   cmd->add_flag("--raw-wrench", args->raw_wrench, "Also record ft_raw_wrench (PolyScope >= 5.9)");
   cmd->add_flag("--modes", args->modes, "Record robot_mode/runtime_state; fail unless RUNNING");
-  cmd->add_flag("--allow-gaps", args->allow_gaps, "Write the trial even if packages were dropped");
   cmd->add_option("--timeout", args->timeout, "Seconds to wait for the trigger")->capture_default_str();
   cmd->add_option("--reconnects", args->reconnects, "Connect attempts after the first")->capture_default_str();
   cmd->callback([args, exit_code] {

@@ -30,7 +30,9 @@ struct CaptureOptions {
   bool require_running = true;
   // How long to wait for the trigger once streaming, > 0.
   std::chrono::milliseconds trigger_timeout{60000};
-  // When false, a trial with missing samples is an error (Corruption listing the gaps).
+  // When false, a trial with missing samples is an error (Corruption listing the gaps). When
+  // true the Trace holds only the samples received, so its implicit timeline
+  // (start_time_s + i / rate) is wrong after the first gap: use report.gaps to place them.
   bool allow_gaps = false;
   // Reconnect attempts after a lost connection (CaptureLoop; CaptureTrial retries only the
   // initial connect), and the pause between attempts. CaptureLoop counts consecutive failures;

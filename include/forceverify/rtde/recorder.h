@@ -105,7 +105,8 @@ class Recorder {
 
   // The trial as a Trace (fx..mz, then tcp_x..tcp_rz and raw_fx..raw_mz when recorded), rate
   // frequency_hz, start_time_s = controller timestamp of the trial's first sample. Only when
-  // done(); samples are exactly what the controller sent (tare aside), nothing is filled in.
+  // done(); samples are exactly what the controller sent (tare aside), nothing is filled in, so
+  // after a gap (report().gaps) the implicit timeline start_time_s + i / rate no longer holds.
   Result<Trace> TakeTrace();
   const RecordReport& report() const { return report_; }
 
