@@ -106,7 +106,7 @@ Status RunClassify(const ClassifyArgs& args) {
   const size_t n = query->rows();
   std::printf("%s", fmt::format("classified {} queries against {} training trials (k={}, metric={}, "
                                 "l={}%)\n", n, train->rows(), args.k, metric->ToString(), args.l).c_str());
-  std::printf("%s", fmt::format("precision {}\nrecall {}\nuncertain {}\n", Ratio(tp, tp + fp),
+  std::printf("%s", fmt::format("precision {}\nrecall {}\nuncertain share {}\n", Ratio(tp, tp + fp),
                                 Ratio(tp, tp + fn), Ratio(uncertain, n)).c_str());
   std::printf("%s", fmt::format("confusion (decided) TP {} FP {} TN {} FN {}; uncertain: {} "
                                 "positive, {} negative\n", tp, fp, tn, fn, uncertain_pos,
