@@ -123,6 +123,7 @@ Result<std::unique_ptr<CellTask>> CellTask::Open(const TaskConfig& config, Trial
                                          e.outcome.trial_id, s.error().message));
     }
   }
+  task->base_size_ = task->verifier_->counters().base_size;
   for (auto& r : recent_all) task->Remember(std::move(r));
   return task;
 }
@@ -158,9 +159,9 @@ Result<SubmitResult> CellTask::Submit(Trace trace) {
   Decision decision;
   int64_t base_size = 0;
   try {
-    std::shared_lock lock(verifier_mu_);
+    // Lock-free: decisions may run beside one Record() (verifier.h, thread safety).
+    base_size = base_size_.load();
     decision = verifier_->DecideFeatures(*features);
-    base_size = verifier_->counters().base_size;
   } catch (const std::exception& e) {
     decision = Decision{};
     decision.verdict = Verdict::kUncertain;
@@ -187,8 +188,9 @@ Result<SubmitResult> CellTask::Submit(Trace trace) {
     outcome.decision = decision;
     Status s;
     {
-      std::unique_lock lock(verifier_mu_);
+      std::lock_guard lock(record_mu_);
       s = verifier_->Record(outcome);
+      base_size_ = verifier_->counters().base_size;
     }
     if (!s && log_) log_(fmt::format("task '{}': recording trial {} failed: {}", config_.name, *id, s.error().ToString()));
     std::lock_guard lock(state_mu_);
@@ -275,8 +277,9 @@ Result<LabelResult> CellTask::SetLabel(int64_t trial_id, const LabelRequest& req
     outcome.truth = request.label;
     Status s;
     {
-      std::unique_lock lock(verifier_mu_);
+      std::lock_guard lock(record_mu_);
       s = verifier_->Record(outcome);
+      base_size_ = verifier_->counters().base_size;
     }
     if (!s) {
       if (log_) log_(fmt::format("task '{}': recording label of trial {} failed: {}", config_.name, trial_id, s.error().ToString()));
@@ -318,7 +321,7 @@ json CellTask::Stats(int latest) const {
   Counters vc;
   bool bootstrapping = true;
   {
-    std::shared_lock lock(verifier_mu_);
+    std::lock_guard lock(record_mu_);
     vc = verifier_->counters();
     bootstrapping = verifier_->bootstrapping();
   }

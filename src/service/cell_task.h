@@ -104,8 +104,11 @@ class CellTask {
   int64_t task_id_ = 0;
   std::atomic<int64_t> expected_samples_{0};
 
-  mutable std::shared_mutex verifier_mu_;  // Decide shared, Record exclusive
+  // Decisions run without a lock beside one Record() (verifier.h); record_mu_ serialises
+  // Record() and the reads of counters()/bootstrapping().
+  mutable std::mutex record_mu_;
   std::optional<Verifier> verifier_;
+  std::atomic<int64_t> base_size_{0};  // counters().base_size after the last Record()
 
   mutable std::mutex state_mu_;
   std::unordered_map<int64_t, TrialState> trials_;

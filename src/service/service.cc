@@ -166,11 +166,13 @@ void Service::Impl::Routes() {
   server.new_task_queue = [n = options.threads] { return new httplib::ThreadPool(static_cast<size_t>(n)); };
   server.set_payload_max_length(options.max_body_bytes);
   server.set_keep_alive_max_count(1000000);
+  server.set_tcp_nodelay(true);
   server.set_read_timeout(10, 0);
   server.set_write_timeout(10, 0);
 
   server.set_error_handler(httplib::Server::HandlerWithResponse(
       [this](const httplib::Request& req, httplib::Response& res) -> httplib::Server::HandlerResponse {
+    // Handled: cpp-httplib then computes Content-Length for the body set here.
     if (res.body.empty()) {
       if (res.status == 413) {
         Fail(res, 413, "PayloadTooLarge",
@@ -180,6 +182,7 @@ void Service::Impl::Routes() {
       } else {
         Fail(res, res.status, "HttpError", fmt::format("HTTP status {}", res.status));
       }
+          return httplib::Server::HandlerResponse::Handled;
     }
     return httplib::Server::HandlerResponse::Unhandled;
   }));
