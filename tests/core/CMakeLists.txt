@@ -21,3 +21,8 @@ if(TARGET fv_core_tests)
                        FIXTURES_REQUIRED fv_core_live
                        ENVIRONMENT "FV_CORE_FIXTURES=${FV_CORE_LIVE_FIXTURES}")
 endif()
+
+# --- io (datasets): the committed .npy fixtures still equal what numpy writes now.
+add_test(NAME core_io_npy_fixtures_vs_live_numpy
+         COMMAND ${FV_PYTHON} ${PROJECT_SOURCE_DIR}/tests/reference/make_io_fixtures.py
+                 --check ${PROJECT_SOURCE_DIR}/tests/reference/fixtures/io)

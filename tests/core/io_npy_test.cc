@@ -257,5 +257,32 @@ TEST(WriteNpyTest, NumpyReadsWhatWeWrite) {
   EXPECT_EQ(WriteNpy(dir / "x", {}, "fz").error().message, "WriteNpy: no trials");
 }
 
+// The committed fixtures (tests/reference/make_io_fixtures.py --out; CI re-checks them with
+// --check against the installed numpy): no Python needed at test time.
+std::filesystem::path Fixture(const std::string& name) {
+  return std::filesystem::path(FV_SOURCE_DIR) / "tests" / "reference" / "fixtures" / "io" / name;
+}
+
+TEST(NpyFixtureTest, CommittedArraysReadAsNumpyWroteThem) {
+  for (const char* name : {"f8_v1.npy", "f8_v2.npy"}) {
+    auto a = ReadNpy(Fixture(name));
+    ASSERT_TRUE(a) << a.error().ToString();
+    EXPECT_THAT(a->shape, ::testing::ElementsAre(3u, 4u));
+    EXPECT_EQ(a->real, Expected3x4()) << name;
+  }
+  auto f4 = ReadNpy(Fixture("f4.npy"));
+  ASSERT_TRUE(f4) << f4.error().ToString();
+  for (size_t i = 0; i < 12; ++i) EXPECT_EQ(f4->real[i], static_cast<float>(Expected3x4()[i]));
+  EXPECT_THAT(ReadNpy(Fixture("i8.npy"))->integer, ::testing::ElementsAre(0, 1, -5, int64_t{1} << 40));
+  EXPECT_THAT(ReadNpy(Fixture("i4.npy"))->integer, ::testing::ElementsAre(0, 1, -5));
+  EXPECT_THAT(ReadNpy(Fixture("u1.npy"))->integer, ::testing::ElementsAre(0, 1, 255));
+  EXPECT_THAT(ReadNpy(Fixture("b1.npy"))->integer, ::testing::ElementsAre(1, 0, 1));
+  EXPECT_THAT(ReadNpy(Fixture("fortran.npy")).error().message,
+              ::testing::EndsWith("fortran.npy: field fortran_order: Fortran-order arrays are not "
+                                  "supported (save with np.ascontiguousarray)"));
+  EXPECT_THAT(ReadNpy(Fixture("big_endian.npy")).error().message,
+              ::testing::HasSubstr("big-endian dtype '>f8' is not supported"));
+}
+
 }  // namespace
 }  // namespace forceverify::io
