@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,11 @@ struct Boundary {
   Verdict expected;
 };
 
+void PrintTo(const Boundary& b, std::ostream* os) {
+  *os << "l=" << b.l << " k=" << b.k << " positives=" << b.positives << " -> "
+      << VerdictName(b.expected);
+}
+
 class LValueBoundary : public ::testing::TestWithParam<Boundary> {};
 
 TEST_P(LValueBoundary, DecidesExactlyAtTheBoundary) {
@@ -83,6 +89,10 @@ INSTANTIATE_TEST_SUITE_P(
         Boundary{100.0 * 7 / 11, 11, 7, Verdict::kPositive},
         Boundary{100.0 * 7 / 11, 11, 6, Verdict::kUncertain},
         Boundary{100.0 * 10 / 11, 11, 10, Verdict::kPositive},
+        // (100.0 * 8 / 11) * 11 > 800 in doubles: only the tolerance accepts 8 of 11.
+        Boundary{100.0 * 8 / 11, 11, 8, Verdict::kPositive},
+        Boundary{100.0 * 8 / 11, 11, 3, Verdict::kNegative},
+        Boundary{100.0 * 8 / 11, 11, 7, Verdict::kUncertain},
         Boundary{100.0 * 10 / 11, 11, 9, Verdict::kUncertain},
         // Just above a grid point needs the next vote.
         Boundary{100.0 * 6 / 11 + 1e-6, 11, 6, Verdict::kUncertain},
@@ -91,14 +101,18 @@ INSTANTIATE_TEST_SUITE_P(
         Boundary{0, 11, 6, Verdict::kPositive}));
 
 INSTANTIATE_TEST_SUITE_P(
-    EvenK, LValueBoundary,
+    OtherK, LValueBoundary,
     ::testing::Values(
         // A class tie goes to negative (scikit-learn's smallest label); 5/10 = 50% >= 50.
         Boundary{50, 10, 5, Verdict::kNegative}, Boundary{50.0001, 10, 5, Verdict::kUncertain},
         Boundary{60, 10, 6, Verdict::kPositive}, Boundary{60, 10, 4, Verdict::kNegative},
         Boundary{60, 10, 5, Verdict::kUncertain}, Boundary{100, 4, 4, Verdict::kPositive},
         Boundary{75, 4, 3, Verdict::kPositive}, Boundary{75, 4, 2, Verdict::kUncertain},
-        Boundary{100, 1, 1, Verdict::kPositive}, Boundary{100, 1, 0, Verdict::kNegative}));
+        Boundary{100, 1, 1, Verdict::kPositive}, Boundary{100, 1, 0, Verdict::kNegative},
+        // Grid points that round above 100 * N_c (see K11's 8/11).
+        Boundary{100.0 * 9 / 14, 14, 9, Verdict::kPositive},
+        Boundary{100.0 * 18 / 19, 19, 18, Verdict::kPositive},
+        Boundary{100.0 * 18 / 19, 19, 17, Verdict::kUncertain}));
 
 TEST(LValueRule, ReasonAndName) {
   const LValueRule rule(100);
