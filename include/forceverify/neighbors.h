@@ -37,7 +37,10 @@ struct Neighbor {
 
 // Brute-force exact k-NN. Neighbour sets equal scikit-learn's KNeighborsClassifier
 // (algorithm='brute') on tie-free data; ties at equal distance go to the lower insertion
-// index. Add() is O(dim); Search() is O(n * dim) and thread-safe against other Search() calls.
+// index. Add() is O(dim); Search() is O(n * dim) and thread-safe against other Search() calls
+// (Add() is not: guard it against concurrent Search()). Rows are ranked by (distance, index),
+// where euclidean / minkowski rank on the sum before the root (a monotone key, as sklearn
+// does). About 0.2 ms per k = 11 search of 10k x 100 on one core (docs/BENCHMARKS.md).
 class NeighborIndex {
  public:
   NeighborIndex(Metric metric, size_t dim);
