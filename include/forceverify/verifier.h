@@ -183,15 +183,18 @@ class Verifier {
   };
   Verifier(VerifierOptions options, std::unique_ptr<DecisionRule> rule);
   bool BootstrapComplete() const;
-  std::string BootstrapReason() const;
+  std::string BootstrapReason(int64_t base, int64_t positives) const;
   std::shared_ptr<const Snapshot> snapshot() const;
   void Refit();
 
   VerifierOptions options_;
   std::shared_ptr<const DecisionRule> rule_;  // as configured
   std::shared_ptr<NeighborIndex> base_;
-  std::unique_ptr<std::mutex> snapshot_mutex_;   // guards snapshot_ (the pointer, not the object)
+  std::unique_ptr<std::mutex> snapshot_mutex_;   // guards snapshot_ (the pointer, not the
+                                                 // object) and the two progress_ counters
   std::shared_ptr<const Snapshot> snapshot_;     // null before the first fit
+  int64_t progress_base_ = 0;                    // base size and positives, for Decide()'s
+  int64_t progress_positives_ = 0;               // bootstrap reason while Record() runs
   int64_t positives_ = 0;                        // in the base
   int64_t since_refit_ = 0;
   Counters counters_;

@@ -137,13 +137,12 @@ bool Verifier::BootstrapComplete() const {
   return n >= need_total && positives_ >= need_class && n - positives_ >= need_class;
 }
 
-std::string Verifier::BootstrapReason() const {
-  const int64_t n = static_cast<int64_t>(base_->size());
+std::string Verifier::BootstrapReason(int64_t n, int64_t positives) const {
   const int64_t need_total = std::max(options_.bootstrap_min_total, options_.k);
   const int64_t need_class = options_.min_per_class();
   return "bootstrap: base " + std::to_string(n) + "/" + std::to_string(need_total) +
-         ", positives " + std::to_string(positives_) + "/" + std::to_string(need_class) +
-         ", negatives " + std::to_string(n - positives_) + "/" + std::to_string(need_class);
+         ", positives " + std::to_string(positives) + "/" + std::to_string(need_class) +
+         ", negatives " + std::to_string(n - positives) + "/" + std::to_string(need_class);
 }
 
 Decision Verifier::Decide(const Trace& trace) const {
@@ -160,8 +159,15 @@ Decision Verifier::Decide(const Trace& trace) const {
 
 Decision Verifier::DecideFeatures(std::span<const double> features) const {
   try {
-    auto snap = snapshot();
-    if (!snap) return Uncertain(BootstrapReason());
+    std::shared_ptr<const Snapshot> snap;
+    int64_t base = 0, positives = 0;
+    {
+      std::lock_guard<std::mutex> lock(*snapshot_mutex_);
+      snap = snapshot_;
+      base = progress_base_;
+      positives = progress_positives_;
+    }
+    if (!snap) return Uncertain(BootstrapReason(base, positives));
     if (!snap->fit_error.empty()) return Uncertain("error: rule fit: " + snap->fit_error);
     auto neighbors = snap->model->Search(features, options_.k);
     if (!neighbors) return Uncertain("error: " + neighbors.error().ToString());
@@ -217,6 +223,9 @@ Status Verifier::Record(const Outcome& outcome) {
       return InvalidArgument(where + s.error().message);
     }
     if (outcome.verified->label == Label::kPositive) ++positives_;
+    std::lock_guard<std::mutex> lock(*snapshot_mutex_);
+    progress_base_ = static_cast<int64_t>(base_->size());
+    progress_positives_ = positives_;
   }
 
   ++counters_.processed;

@@ -445,7 +445,6 @@ TEST(VerifierThreads, DecideConcurrentWithRecord) {
   VerifierOptions o = HandOptions(RefitPolicy::kImmediate);
   auto v = Verifier::Create(o);
   ASSERT_TRUE(v);
-  RunStream(*v, std::vector<Step>(kStreamA.begin(), kStreamA.begin() + 4));
   std::atomic<bool> stop{false};
   std::atomic<int> bad{0};
   std::vector<std::thread> deciders;
@@ -457,6 +456,7 @@ TEST(VerifierThreads, DecideConcurrentWithRecord) {
       }
     });
   }
+  RunStream(*v, std::vector<Step>(kStreamA.begin(), kStreamA.begin() + 4));  // the bootstrap too
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(0, 1);
   for (int i = 0; i < 200; ++i) {
