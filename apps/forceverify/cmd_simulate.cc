@@ -1,12 +1,12 @@
 // forceverify simulate: writes a simulated-cell dataset in the per-trial CSV format
 // (<out>/sim_0000_True.csv, ...), readable by every command's --data.
+#include <fmt/format.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <string>
-
-#include <fmt/format.h>
 
 #include "commands.h"
 #include "forceverify/io/dataset.h"
@@ -29,9 +29,10 @@ Status RunSimulate(const SimulateArgs& args) {
   if (fs::exists(args.out, ec) && !args.overwrite) {
     for (const auto& entry : fs::directory_iterator(args.out, ec)) {
       if (entry.path().extension() == ".csv") {
-        return InvalidArgument(fmt::format("--out {}: already holds CSV files (e.g. {}); choose an "
-                                           "empty folder or pass --overwrite",
-                                           args.out, entry.path().filename().string()));
+        return InvalidArgument(
+            fmt::format("--out {}: already holds CSV files (e.g. {}); choose an "
+                        "empty folder or pass --overwrite",
+                        args.out, entry.path().filename().string()));
       }
     }
   }
@@ -40,7 +41,8 @@ Status RunSimulate(const SimulateArgs& args) {
   if (args.overwrite && fs::exists(args.out, ec)) {
     for (const auto& entry : fs::directory_iterator(args.out, ec)) {
       const std::string name = entry.path().filename().string();
-      if (name.starts_with("sim_") && entry.path().extension() == ".csv") fs::remove(entry.path(), ec);
+      if (name.starts_with("sim_") && entry.path().extension() == ".csv")
+        fs::remove(entry.path(), ec);
     }
   }
   for (const Trial& trial : dataset->trials) {
@@ -60,11 +62,12 @@ Status RunSimulate(const SimulateArgs& args) {
     }
     if (!info) return IOError(fmt::format("{}: write failed", args.info));
   }
-  std::printf("%s", fmt::format("wrote {} simulated trials ({} positive, {} negative; seed {}, "
-                                "difficulty {}) to {}\n",
-                                args.sim.trials, args.sim.positives,
-                                args.sim.trials - args.sim.positives, args.sim.seed,
-                                args.sim.difficulty, args.out).c_str());
+  std::printf("%s",
+              fmt::format("wrote {} simulated trials ({} positive, {} negative; seed {}, "
+                          "difficulty {}) to {}\n",
+                          args.sim.trials, args.sim.positives, args.sim.trials - args.sim.positives,
+                          args.sim.seed, args.sim.difficulty, args.out)
+                  .c_str());
   return {};
 }
 
@@ -79,17 +82,21 @@ void AddSimulateCommand(CLI::App& app, int* exit_code) {
       "the per-trial CSV format; see docs/SIMULATOR.md");
   cmd->add_option("--out", args->out, "output folder (created)")->required();
   cmd->add_option("--trials", s.trials, "number of trials")->capture_default_str();
-  cmd->add_option("--positives", s.positives, "positives among them (hole up)")->capture_default_str();
+  cmd->add_option("--positives", s.positives, "positives among them (hole up)")
+      ->capture_default_str();
   cmd->add_option("--seed", s.seed, "random seed (same seed, same traces)")->capture_default_str();
   cmd->add_option("--difficulty", s.difficulty,
                   "0 = class differences at full size .. 1 = classes identical")
       ->capture_default_str();
   cmd->add_option("--noise", s.noise_sd_n, "white sensor noise sd, N")->capture_default_str();
-  cmd->add_option("--drift", s.drift_sd_n_per_s, "sd of the sensor drift, N/s")->capture_default_str();
-  cmd->add_option("--jam-rate", s.jam_rate, "share of trials with a stick-slip jam")->capture_default_str();
-  cmd->add_option("--double-contact-rate", s.double_contact_rate,
-                  "share of trials touching twice")->capture_default_str();
-  cmd->add_option("--spike-rate", s.spike_rate, "share of trials with a sensor spike")->capture_default_str();
+  cmd->add_option("--drift", s.drift_sd_n_per_s, "sd of the sensor drift, N/s")
+      ->capture_default_str();
+  cmd->add_option("--jam-rate", s.jam_rate, "share of trials with a stick-slip jam")
+      ->capture_default_str();
+  cmd->add_option("--double-contact-rate", s.double_contact_rate, "share of trials touching twice")
+      ->capture_default_str();
+  cmd->add_option("--spike-rate", s.spike_rate, "share of trials with a sensor spike")
+      ->capture_default_str();
   cmd->add_option("--miss-rate", s.miss_rate, "share of trials never reaching the bottom")
       ->capture_default_str();
   cmd->add_option("--sample-rate", s.sample_rate_hz, "Hz")->capture_default_str();

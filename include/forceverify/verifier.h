@@ -60,7 +60,8 @@ namespace forceverify {
 
 // Where a verified label came from. Persisted as its name; never renumber.
 enum class LabelSource { kHeightCheck = 0, kOperator = 1, kImport = 2, kSimulator = 3 };
-std::string_view LabelSourceName(LabelSource source);  // "height_check", "operator", "import", "simulator"
+std::string_view LabelSourceName(
+    LabelSource source);  // "height_check", "operator", "import", "simulator"
 Result<LabelSource> ParseLabelSource(std::string_view text);  // the names above, exact
 
 struct VerifiedLabel {
@@ -83,10 +84,10 @@ std::string_view RefitPolicyName(RefitPolicy policy);  // "every_n", "immediate"
 Result<RefitPolicy> ParseRefitPolicy(std::string_view text);
 
 struct VerifierOptions {
-  FeatureParams features;            // the feature pipeline (defaults: fz, savgol 15:2, reduce 10)
-  int k = 11;                        // neighbours, >= 1
-  Metric metric;                     // cosine by default
-  std::string rule = "lvalue:100";   // decision rule spec (ParseDecisionRule); l in percent
+  FeatureParams features;           // the feature pipeline (defaults: fz, savgol 15:2, reduce 10)
+  int k = 11;                       // neighbours, >= 1
+  Metric metric;                    // cosine by default
+  std::string rule = "lvalue:100";  // decision rule spec (ParseDecisionRule); l in percent
   // Bootstrap: every instance is verified until the base holds >= max(bootstrap_min_total, k)
   // trials and >= bootstrap_min_per_class of each class (-1: ceil(k/2)). See docs/PARAMETERS.md.
   int bootstrap_min_total = 20;      // >= 0
@@ -100,26 +101,28 @@ struct VerifierOptions {
 
   // InvalidArgument naming the field and value at fault (also checks features, metric, rule).
   Status Validate() const;
-  int min_per_class() const { return bootstrap_min_per_class >= 0 ? bootstrap_min_per_class : (k + 1) / 2; }
+  int min_per_class() const {
+    return bootstrap_min_per_class >= 0 ? bootstrap_min_per_class : (k + 1) / 2;
+  }
 };
 
 // The outcome of one processed instance, as Record() takes it.
 struct Outcome {
   int64_t trial_id = -1;
-  std::vector<double> features;            // ExtractFeatures() of the trace; needed if verified
-  Decision decision;                       // what Decide() returned for it
-  std::optional<VerifiedLabel> verified;   // required iff decision.verdict == kUncertain
-  std::optional<Label> truth;              // ground truth for the metrics when known
-                                           // (simulation, audit); a verified label is truth
+  std::vector<double> features;           // ExtractFeatures() of the trace; needed if verified
+  Decision decision;                      // what Decide() returned for it
+  std::optional<VerifiedLabel> verified;  // required iff decision.verdict == kUncertain
+  std::optional<Label> truth;             // ground truth for the metrics when known
+                                          // (simulation, audit); a verified label is truth
 };
 
 struct Counters {
   int64_t processed = 0;
-  int64_t bootstrap_verifications = 0;  // verified while bootstrapping
-  int64_t uncertain_verifications = 0;  // verified because the rule abstained
-  int64_t decided = 0;                  // accepted verdicts (no verification)
+  int64_t bootstrap_verifications = 0;     // verified while bootstrapping
+  int64_t uncertain_verifications = 0;     // verified because the rule abstained
+  int64_t decided = 0;                     // accepted verdicts (no verification)
   int64_t tp = 0, fp = 0, tn = 0, fn = 0;  // over decided instances with known truth
-  int64_t base_size = 0;                // == verifications()
+  int64_t base_size = 0;                   // == verifications()
   int64_t refits = 0;
   int64_t verifications() const { return bootstrap_verifications + uncertain_verifications; }
   double precision() const;  // tp / (tp + fp); NaN when undefined
@@ -129,9 +132,9 @@ struct Counters {
 // Metrics over the last `window` processed instances (all NaN when size == 0).
 struct WindowStats {
   int64_t size = 0;
-  double precision = 0;        // NaN when no positive verdict with known truth in the window
-  double recall = 0;           // NaN when no positive truth among decided instances
-  double uncertain_share = 0;  // verified / size (bootstrap included), in [0, 1]
+  double precision = 0;          // NaN when no positive verdict with known truth in the window
+  double recall = 0;             // NaN when no positive truth among decided instances
+  double uncertain_share = 0;    // verified / size (bootstrap included), in [0, 1]
   double mean_cycle_time_s = 0;  // cycle_time_s - verification_time_s * decided / size
 };
 
@@ -164,7 +167,9 @@ class Verifier {
   const VerifierOptions& options() const { return options_; }
   const Counters& counters() const { return counters_; }
   WindowStats window() const;
-  const NeighborIndex& base() const { return *base_; }    // every verified trial (dim 0 before the first)
+  const NeighborIndex& base() const {
+    return *base_;
+  }                                    // every verified trial (dim 0 before the first)
   const NeighborIndex* model() const;  // what Decide() uses; null before the first fit
   // The current model, safe to keep while Record() refits.
   std::shared_ptr<const NeighborIndex> model_snapshot() const;
@@ -190,12 +195,12 @@ class Verifier {
   VerifierOptions options_;
   std::shared_ptr<const DecisionRule> rule_;  // as configured
   std::shared_ptr<NeighborIndex> base_;
-  std::unique_ptr<std::mutex> snapshot_mutex_;   // guards snapshot_ (the pointer, not the
-                                                 // object) and the two progress_ counters
-  std::shared_ptr<const Snapshot> snapshot_;     // null before the first fit
-  int64_t progress_base_ = 0;                    // base size and positives, for Decide()'s
-  int64_t progress_positives_ = 0;               // bootstrap reason while Record() runs
-  int64_t positives_ = 0;                        // in the base
+  std::unique_ptr<std::mutex> snapshot_mutex_;  // guards snapshot_ (the pointer, not the
+                                                // object) and the two progress_ counters
+  std::shared_ptr<const Snapshot> snapshot_;    // null before the first fit
+  int64_t progress_base_ = 0;                   // base size and positives, for Decide()'s
+  int64_t progress_positives_ = 0;              // bootstrap reason while Record() runs
+  int64_t positives_ = 0;                       // in the base
   int64_t since_refit_ = 0;
   Counters counters_;
   std::deque<WindowEntry> window_;

@@ -1,13 +1,13 @@
 // The simulated cell's trace model. docs/SIMULATOR.md describes the model term by term.
 #include "forceverify/sim.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
 #include <string>
-
-#include <fmt/format.h>
 
 namespace forceverify {
 namespace {
@@ -44,16 +44,16 @@ double Alpha(double t, double tau) { return t <= 0 ? 0.0 : t / tau * std::exp(1.
 
 Status CheckRange(std::string_view field, double value, double lo, double hi) {
   if (!(value >= lo && value <= hi)) {
-    return InvalidArgument(fmt::format("simulator option {}: must be in [{}, {}], got {}", field, lo,
-                                       hi, value));
+    return InvalidArgument(
+        fmt::format("simulator option {}: must be in [{}, {}], got {}", field, lo, hi, value));
   }
   return {};
 }
 
 Status CheckPositive(std::string_view field, double value) {
   if (!(value > 0) || !std::isfinite(value)) {
-    return InvalidArgument(fmt::format("simulator option {}: must be finite and > 0, got {}", field,
-                                       value));
+    return InvalidArgument(
+        fmt::format("simulator option {}: must be finite and > 0, got {}", field, value));
   }
   return {};
 }
@@ -64,20 +64,26 @@ constexpr double kInf = 1e300;
 
 std::string_view SimOutlierName(SimOutlier outlier) {
   switch (outlier) {
-    case SimOutlier::kNone: return "none";
-    case SimOutlier::kJam: return "jam";
-    case SimOutlier::kDoubleContact: return "double_contact";
-    case SimOutlier::kSpike: return "spike";
-    case SimOutlier::kMiss: return "miss";
+    case SimOutlier::kNone:
+      return "none";
+    case SimOutlier::kJam:
+      return "jam";
+    case SimOutlier::kDoubleContact:
+      return "double_contact";
+    case SimOutlier::kSpike:
+      return "spike";
+    case SimOutlier::kMiss:
+      return "miss";
   }
   return "none";
 }
 
 Status SimOptions::Validate() const {
-  if (trials < 1) return InvalidArgument(fmt::format("simulator option trials: must be >= 1, got {}", trials));
+  if (trials < 1)
+    return InvalidArgument(fmt::format("simulator option trials: must be >= 1, got {}", trials));
   if (positives < 0 || positives > trials) {
-    return InvalidArgument(fmt::format("simulator option positives: must be in [0, trials = {}], got {}",
-                                       trials, positives));
+    return InvalidArgument(fmt::format(
+        "simulator option positives: must be in [0, trials = {}], got {}", trials, positives));
   }
   const Status checks[] = {
       CheckRange("difficulty", difficulty, 0, 1),
@@ -125,14 +131,16 @@ Status SimOptions::Validate() const {
   if (jam_rate + double_contact_rate + spike_rate + miss_rate > 1) {
     return InvalidArgument(fmt::format(
         "simulator options jam_rate + double_contact_rate + spike_rate + miss_rate: must be <= 1, "
-        "got {}", jam_rate + double_contact_rate + spike_rate + miss_rate));
+        "got {}",
+        jam_rate + double_contact_rate + spike_rate + miss_rate));
   }
   return {};
 }
 
 Result<Trial> SimulateTrial(const SimOptions& o, int index, Label label, SimTrialInfo* info) {
   if (auto s = o.Validate(); !s) return std::unexpected(s.error());
-  if (index < 0) return InvalidArgument(fmt::format("SimulateTrial: index must be >= 0, got {}", index));
+  if (index < 0)
+    return InvalidArgument(fmt::format("SimulateTrial: index must be >= 0, got {}", index));
   Rng rng(SplitMix64(o.seed) ^ SplitMix64(0x5157ULL + static_cast<uint64_t>(index)));
   const bool negative = label == Label::kNegative;
   const double sep = 1.0 - o.difficulty;  // size of the class differences
@@ -141,12 +149,15 @@ Result<Trial> SimulateTrial(const SimOptions& o, int index, Label label, SimTria
   // blends the two classes' traces of one index continuously into each other.
   const double bias = rng.Normal(o.bias_mean_n, o.bias_sd_n);
   const double drift = rng.Normal(0, o.drift_sd_n_per_s);
-  struct Wave { double amp, hz, phase; };
+  struct Wave {
+    double amp, hz, phase;
+  };
   Wave swing[3];
   const double bands[3][2] = {{2.0, 5.0}, {9.0, 16.0}, {17.0, 24.0}};
   double amp_sq = 0;
   for (int j = 0; j < 3; ++j) {
-    swing[j] = {rng.Uniform(0.5, 1.5), rng.Uniform(bands[j][0], bands[j][1]), rng.Uniform(0, kTwoPi)};
+    swing[j] = {rng.Uniform(0.5, 1.5), rng.Uniform(bands[j][0], bands[j][1]),
+                rng.Uniform(0, kTwoPi)};
     amp_sq += swing[j].amp * swing[j].amp / 2;
   }
   for (Wave& w : swing) w.amp *= o.swing_sd_n / std::sqrt(amp_sq);
@@ -201,8 +212,9 @@ Result<Trial> SimulateTrial(const SimOptions& o, int index, Label label, SimTria
   const double t_contact = outlier == SimOutlier::kMiss ? kInf : tc;
 
   // The other five channels: calibrated biases and noise, plus a small share of the contact.
-  const double other_bias[5] = {rng.Normal(1.65, 0.42), rng.Normal(0.80, 0.59), rng.Normal(0.10, 0.20),
-                                rng.Normal(-0.17, 0.21), rng.Normal(-0.13, 0.14)};
+  const double other_bias[5] = {rng.Normal(1.65, 0.42), rng.Normal(0.80, 0.59),
+                                rng.Normal(0.10, 0.20), rng.Normal(-0.17, 0.21),
+                                rng.Normal(-0.13, 0.14)};
   const double other_noise[5] = {0.44, 0.39, 0.024, 0.049, 0.014};
   double other_coupling[5];
   for (double& c : other_coupling) c = rng.Uniform(-0.12, 0.12);
@@ -229,13 +241,14 @@ Result<Trial> SimulateTrial(const SimOptions& o, int index, Label label, SimTria
       }
       const double impact = (peak - relief) * Alpha(tau, rise);
       const double ring = ring_amp * std::exp(-tau / o.ring_decay_s) *
-                          std::sin(kTwoPi * ring_hz * tau + ring_phase) * (1.0 - std::exp(-tau / rise));
+                          std::sin(kTwoPi * ring_hz * tau + ring_phase) *
+                          (1.0 - std::exp(-tau / rise));
       double jam = 0;
       if (outlier == SimOutlier::kJam) jam = jam_amp * Alpha(tau - jam_delay, 0.008 + rise);
       // Sliding friction while the robot pushes the part in, with stick-slip; released when
       // the robot stops.
-      const double sliding = t < t_stop ? 1.0 - std::exp(-tau / rise)
-                                        : std::exp(-(t - t_stop) / 0.04);
+      const double sliding =
+          t < t_stop ? 1.0 - std::exp(-tau / rise) : std::exp(-(t - t_stop) / 0.04);
       const double slide_v = slide * sliding * (1.0 + 0.4 * std::sin(kTwoPi * slide_hz * tau));
       contact = level + impact + ring + jam + slide_v;
     }
@@ -269,7 +282,8 @@ Result<Trial> SimulateTrial(const SimOptions& o, int index, Label label, SimTria
   for (int c = 2; c < 5; ++c) (void)trial.trace.SetChannel(names[c], std::move(others[c]));
   if (info) {
     info->label = label;
-    info->contact_time_s = outlier == SimOutlier::kMiss ? std::numeric_limits<double>::infinity() : tc;
+    info->contact_time_s =
+        outlier == SimOutlier::kMiss ? std::numeric_limits<double>::infinity() : tc;
     info->peak_n = peak;
     info->plateau_n = bias + relief + press;
     info->bias_n = bias;
@@ -304,8 +318,8 @@ Result<SimulatedOracle> SimulatedOracle::Create(std::unordered_map<int64_t, Labe
                                        options.label_error_rate));
   }
   if (!(options.cost_s >= 0) || !std::isfinite(options.cost_s)) {
-    return InvalidArgument(fmt::format("oracle option cost_s: must be finite and >= 0, got {}",
-                                       options.cost_s));
+    return InvalidArgument(
+        fmt::format("oracle option cost_s: must be finite and >= 0, got {}", options.cost_s));
   }
   return SimulatedOracle(std::move(truth), options);
 }
@@ -314,7 +328,8 @@ Result<SimulatedOracle> SimulatedOracle::Create(const std::vector<Trial>& trials
   std::unordered_map<int64_t, Label> truth;
   for (size_t i = 0; i < trials.size(); ++i) {
     if (!trials[i].label) {
-      return InvalidArgument(fmt::format("oracle: trial {} ('{}') has no label", i, trials[i].trace.id));
+      return InvalidArgument(
+          fmt::format("oracle: trial {} ('{}') has no label", i, trials[i].trace.id));
     }
     truth[static_cast<int64_t>(i)] = *trials[i].label;
   }
@@ -323,10 +338,12 @@ Result<SimulatedOracle> SimulatedOracle::Create(const std::vector<Trial>& trials
 
 Result<VerifiedLabel> SimulatedOracle::Verify(int64_t trial_id, const Trace& /*trace*/) {
   auto it = truth_.find(trial_id);
-  if (it == truth_.end()) return NotFound(fmt::format("simulated oracle: no truth for trial {}", trial_id));
+  if (it == truth_.end())
+    return NotFound(fmt::format("simulated oracle: no truth for trial {}", trial_id));
   ++calls_;
   Label label = it->second;
-  const uint64_t h = SplitMix64(SplitMix64(options_.seed ^ 0x0AC1EULL) ^ static_cast<uint64_t>(trial_id));
+  const uint64_t h =
+      SplitMix64(SplitMix64(options_.seed ^ 0x0AC1EULL) ^ static_cast<uint64_t>(trial_id));
   const double u = static_cast<double>(h >> 11) * 0x1.0p-53;
   if (u < options_.label_error_rate) {
     label = label == Label::kPositive ? Label::kNegative : Label::kPositive;

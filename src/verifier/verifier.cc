@@ -26,10 +26,14 @@ Decision Uncertain(std::string reason) {
 
 std::string_view LabelSourceName(LabelSource source) {
   switch (source) {
-    case LabelSource::kHeightCheck: return "height_check";
-    case LabelSource::kOperator: return "operator";
-    case LabelSource::kImport: return "import";
-    case LabelSource::kSimulator: return "simulator";
+    case LabelSource::kHeightCheck:
+      return "height_check";
+    case LabelSource::kOperator:
+      return "operator";
+    case LabelSource::kImport:
+      return "import";
+    case LabelSource::kSimulator:
+      return "simulator";
   }
   return "height_check";
 }
@@ -218,7 +222,8 @@ Status Verifier::Record(const Outcome& outcome) {
   }
 
   if (uncertain) {
-    if (base_->size() == 0) base_ = std::make_shared<NeighborIndex>(options_.metric, outcome.features.size());
+    if (base_->size() == 0)
+      base_ = std::make_shared<NeighborIndex>(options_.metric, outcome.features.size());
     if (auto s = base_->Add(outcome.trial_id, outcome.features, outcome.verified->label); !s) {
       return InvalidArgument(where + s.error().message);
     }
@@ -302,9 +307,9 @@ WindowStats Verifier::window() const {
   w.precision = Ratio(tp, tp + fp);
   w.recall = Ratio(tp, tp + fn);
   w.uncertain_share = Ratio(verified, w.size);
-  w.mean_cycle_time_s =
-      w.size > 0 ? options_.cycle_time_s - options_.verification_time_s * Ratio(w.size - verified, w.size)
-                 : kNaN;
+  w.mean_cycle_time_s = w.size > 0 ? options_.cycle_time_s - options_.verification_time_s *
+                                                                 Ratio(w.size - verified, w.size)
+                                   : kNaN;
   return w;
 }
 

@@ -205,11 +205,16 @@ TEST(SimulatorTest, ValidateNamesTheField) {
   };
   const std::vector<Case> cases = {
       {[](SimOptions& o) { o.trials = 0; }, "option trials: must be >= 1, got 0"},
-      {[](SimOptions& o) { o.positives = 705; }, "option positives: must be in [0, trials = 704], got 705"},
+      {[](SimOptions& o) { o.positives = 705; },
+       "option positives: must be in [0, trials = 704], got 705"},
       {[](SimOptions& o) { o.difficulty = 1.5; }, "option difficulty: must be in [0, 1], got 1.5"},
       {[](SimOptions& o) { o.sample_rate_hz = 0; }, "option sample_rate_hz"},
       {[](SimOptions& o) { o.jam_rate = -0.1; }, "option jam_rate"},
-      {[](SimOptions& o) { o.jam_rate = 0.6; o.spike_rate = 0.6; }, "must be <= 1"},
+      {[](SimOptions& o) {
+         o.jam_rate = 0.6;
+         o.spike_rate = 0.6;
+       },
+       "must be <= 1"},
   };
   for (const Case& c : cases) {
     SimOptions o;
@@ -257,7 +262,8 @@ TEST(SimulatedOracleTest, TruthCostAndSeededLabelErrors) {
     flipped += a->label != *d->trials[i].label;
   }
   for (int i = 0; i < 400; ++i) {
-    EXPECT_EQ(noisy->Verify(i, d->trials[i].trace)->label, again->Verify(i, d->trials[i].trace)->label);
+    EXPECT_EQ(noisy->Verify(i, d->trials[i].trace)->label,
+              again->Verify(i, d->trials[i].trace)->label);
   }
   EXPECT_EQ(noisy->errors(), 2 * flipped);
   EXPECT_GT(flipped, 50);  // Binomial(400, 0.2): mean 80, sd 8
@@ -310,7 +316,9 @@ TEST(SimulateCommandTest, WritesTheDataset) {
   // A second run into the same folder is refused (no silent mixing of datasets).
   EXPECT_NE(std::system((cmd + " 2>/dev/null").c_str()), 0);
   EXPECT_NE(std::system((std::string(FV_BINARY) + " simulate --out " + dir.string() +
-                         "x --difficulty 2 > /dev/null 2>&1").c_str()), 0);
+                         "x --difficulty 2 > /dev/null 2>&1")
+                            .c_str()),
+            0);
   std::filesystem::remove_all(dir);
 }
 
@@ -363,11 +371,12 @@ TEST(SimulatorTest, PaperFindingsOnTheDefaultCell) {
   const Totals strict = run("lvalue:100", runs);
   const Totals majority = run("lvalue:50", runs);
   const double p100 = static_cast<double>(strict.tp) / static_cast<double>(strict.tp + strict.fp);
-  const double p50 = static_cast<double>(majority.tp) / static_cast<double>(majority.tp + majority.fp);
+  const double p50 =
+      static_cast<double>(majority.tp) / static_cast<double>(majority.tp + majority.fp);
   const double verified_share = static_cast<double>(strict.verifications) / (704.0 * runs);
   EXPECT_GT(p100, p50);
-  EXPECT_GT(p100, 0.94);                 // the paper: 97.7 %
-  EXPECT_GT(verified_share, 0.40);       // the paper: 401.7 / 704 = 57 %
+  EXPECT_GT(p100, 0.94);            // the paper: 97.7 %
+  EXPECT_GT(verified_share, 0.40);  // the paper: 401.7 / 704 = 57 %
   EXPECT_LT(verified_share, 0.65);
   // The uncertain share falls as the base grows: instances 100-299 vs 504-703.
   EXPECT_LT(static_cast<double>(strict.late_uncertain) / 200.0,

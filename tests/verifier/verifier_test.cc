@@ -29,9 +29,9 @@ struct Step {
 // k = 3, B = 4 (min per class ceil(3/2) = 2), euclidean, l = 100 %: a verdict needs 3/3 votes.
 // Neighbourhoods are computed by hand in the comments of the expectations below.
 const std::vector<Step> kStreamA = {
-    {0, 0, N},   {0, 1, N},   {10, 0, P},   {10, 1, P},   // 0-3: bootstrap
-    {0, 0.5, N}, {0, 0.4, N}, {10, 0.4, P}, {0, 0.3, N},  // 4-7
-    {10, 0.5, P}, {4, 0.5, P}, {6, 0.5, N},               // 8-10
+    {0, 0, N},    {0, 1, N},   {10, 0, P},   {10, 1, P},   // 0-3: bootstrap
+    {0, 0.5, N},  {0, 0.4, N}, {10, 0.4, P}, {0, 0.3, N},  // 4-7
+    {10, 0.5, P}, {4, 0.5, P}, {6, 0.5, N},                // 8-10
 };
 
 VerifierOptions HandOptions(RefitPolicy policy) {
@@ -190,8 +190,7 @@ TEST(VerifierBootstrap, WaitsForEnoughOfEachClass) {
   for (int i = 0; i < 25; ++i) record(i, N);
   for (int i = 25; i < 30; ++i) record(i, P);
   EXPECT_TRUE(v->bootstrapping());  // 30 in base, only 5 positives
-  EXPECT_THAT(v->DecideFeatures(std::vector<double>{0, 0}).reason,
-              HasSubstr("positives 5/6"));
+  EXPECT_THAT(v->DecideFeatures(std::vector<double>{0, 0}).reason, HasSubstr("positives 5/6"));
   record(30, P);
   EXPECT_FALSE(v->bootstrapping());
   EXPECT_EQ(v->counters().bootstrap_verifications, 31);
@@ -307,7 +306,8 @@ class ThrowingRule : public DecisionRule {
 };
 
 TEST(VerifierDecide, ThrowingRuleYieldsUncertain) {
-  auto v = Verifier::Create(HandOptions(RefitPolicy::kEveryN), std::make_unique<ThrowingRule>(false));
+  auto v =
+      Verifier::Create(HandOptions(RefitPolicy::kEveryN), std::make_unique<ThrowingRule>(false));
   ASSERT_TRUE(v);
   RunStream(*v, std::vector<Step>(kStreamA.begin(), kStreamA.begin() + 4));
   ASSERT_FALSE(v->bootstrapping());
@@ -318,7 +318,8 @@ TEST(VerifierDecide, ThrowingRuleYieldsUncertain) {
 }
 
 TEST(VerifierDecide, ThrowingFitYieldsUncertain) {
-  auto v = Verifier::Create(HandOptions(RefitPolicy::kEveryN), std::make_unique<ThrowingRule>(true));
+  auto v =
+      Verifier::Create(HandOptions(RefitPolicy::kEveryN), std::make_unique<ThrowingRule>(true));
   ASSERT_TRUE(v);
   RunStream(*v, kStreamA);  // every instance verified, no exception escapes Record()
   EXPECT_EQ(v->counters().decided, 0);
