@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <memory>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "forceverify/experiment.h"
 #include "forceverify/io/dataset.h"
 #include "forceverify/sim.h"
+#include "store_cli.h"  // --store (store engineer, issue 4)
 
 namespace forceverify::cli {
 namespace {
@@ -152,6 +154,7 @@ struct OnlineCli {
   int window = 100;
   double cycle_time = 45.0;
   double verification_time = 5.0;
+  OnlineStoreOptions store;  // --store FILE: persisted, resumable run (store_cli.h)
 };
 
 void AddVerifierOptions(CLI::App* cmd, OnlineCli* o, bool with_l) {
@@ -221,6 +224,10 @@ Status RunOnline(const OnlineCli& o) {
   if (!v) return std::unexpected(v.error());
   auto l = ParseDoubles(o.l, "--l");
   if (!l) return std::unexpected(l.error());
+  if (!o.store.path.empty()) {  // --store: one persisted run, resumed if stored (store_cli.h)
+    return RunOnlineStored(o.store, data->trials, *v, *l, o.order == "given", o.common.seed,
+                           o.common.quiet);
+  }
   OnlineExperimentOptions eo;
   eo.verifier = *v;
   eo.l_values = *l;
@@ -360,6 +367,74 @@ Status RunGrid(const GridCli& o) {
   return {};
 }
 
+struct SuiteCli {
+  OnlineCli online;
+  int seeds = 10;
+};
+
+double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+// The whole suite the speed comparison times: online R runs x the l list, the 8-config grid,
+// the offline heatmaps over `seeds` seeds, on one dataset loaded once.
+Status RunSuite(const SuiteCli& o) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  auto data = LoadData(o.online.common);
+  if (!data) return std::unexpected(data.error());
+  const auto t1 = Clock::now();
+  const std::clock_t cpu0 = std::clock();
+  auto v = MakeVerifierOptions(o.online, data->features.params);
+  if (!v) return std::unexpected(v.error());
+  auto l = ParseDoubles(o.online.l, "--l");
+  if (!l) return std::unexpected(l.error());
+  OnlineExperimentOptions eo;
+  eo.verifier = *v;
+  eo.l_values = *l;
+  eo.runs = o.online.runs;
+  eo.seed = o.online.common.seed;
+  eo.threads = o.online.common.threads;
+  auto on = RunOnlineExperiment(data->features, eo);
+  if (!on) return std::unexpected(on.error());
+  const auto t2 = Clock::now();
+  GridExperimentOptions go;
+  go.verifier = *v;
+  go.runs = o.online.runs;
+  go.seed = o.online.common.seed;
+  go.threads = o.online.common.threads;
+  go.configs = GridExperimentOptions::PaperConfigs();
+  auto grid = RunGridExperiment(data->features, go);
+  if (!grid) return std::unexpected(grid.error());
+  const auto t3 = Clock::now();
+  OfflineExperimentOptions oo;
+  oo.k = v->k;
+  oo.metric = v->metric;
+  oo.seeds = o.seeds;
+  oo.seed = o.online.common.seed;
+  oo.threads = o.online.common.threads;
+  auto off = RunOfflineExperiment(data->features, oo);
+  if (!off) return std::unexpected(off.error());
+  const auto t4 = Clock::now();
+  const double cpu = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
+  if (!o.online.common.quiet) {
+    PrintDatasetLine(data->features);
+    std::printf("%s\n%s\n", OnlineTableMarkdown(*on).c_str(), GridTableMarkdown(*grid).c_str());
+  }
+  // Machine-readable timing line (bench/compare.sh parses it).
+  std::printf(
+      "suite_seconds online=%.4f grid=%.4f offline=%.4f total=%.4f cpu=%.4f "
+      "load_and_features=%.4f\n",
+      Seconds(t1, t2), Seconds(t2, t3), Seconds(t3, t4), Seconds(t1, t4), cpu, Seconds(t0, t1));
+  if (!o.online.common.report.empty()) {
+    const auto ro = MakeReportOptions(o.online.common, *data);
+    if (auto st = WriteOnlineReport(o.online.common.report, data->features, *on, ro); !st) return st;
+    if (auto st = WriteGridReport(o.online.common.report, data->features, *grid, ro); !st) return st;
+    if (auto st = WriteOfflineReport(o.online.common.report, data->features, *off, ro); !st) return st;
+  }
+  return {};
+}
+
 }  // namespace
 
 void AddExperimentCommand(CLI::App& app, int* exit_code) {
@@ -375,6 +450,7 @@ void AddExperimentCommand(CLI::App& app, int* exit_code) {
   on->add_option("--order", online->order,
                  "shuffled (R seeded shuffles) or given (one run in stored order)")
       ->capture_default_str();
+  AddOnlineStoreOptions(on, &online->store);  // --store, --store-task, --store-max-new
   on->callback([online, exit_code] {
     if (auto st = RunOnline(*online); !st) *exit_code = ReportError(st.error());
   });
@@ -408,6 +484,17 @@ void AddExperimentCommand(CLI::App& app, int* exit_code) {
                  "Instead of the paper's: METRIC@K list, e.g. cosine@11,minkowski:3@11");
   gr->callback([grid, exit_code] {
     if (auto st = RunGrid(*grid); !st) *exit_code = ReportError(st.error());
+  });
+
+  auto suite = std::make_shared<SuiteCli>();
+  auto* su = cmd->add_subcommand(
+      "suite", "online (R runs x l list) + grid (8 configs) + offline (seeds), timed; the "
+               "workload of bench/compare.sh");
+  AddCommon(su, &suite->online.common);
+  AddVerifierOptions(su, &suite->online, /*with_l=*/true);
+  su->add_option("--seeds", suite->seeds, "Offline repetitions")->capture_default_str();
+  su->callback([suite, exit_code] {
+    if (auto st = RunSuite(*suite); !st) *exit_code = ReportError(st.error());
   });
 
   // experiment gates: the gate comparison (cmd_experiment_gates.cc, gates engineer).

@@ -7,7 +7,7 @@
 // is replayed by looking up rows. ReplayOnline() makes exactly the decisions the library's
 // Verifier (verifier.h) makes on the same stream (tested trial for trial): same bootstrap,
 // same refit timing, same tie rule (equal distances -> lower model insertion index), and the
-// decision itself is taken by the library's LValueRule.
+// l-Value arithmetic of LValueRule (LValueVerdict, tested against LValueRule::Decide).
 #pragma once
 
 #include <cstdint>
@@ -69,6 +69,11 @@ class DistanceTable {
   std::vector<double> d_;
   std::vector<uint32_t> order_;
 };
+
+// LValueRule(l_percent).Decide() of k neighbours with `positive_votes` positive, without the
+// neighbour list: the majority label iff 100 * N_c >= l * k (relative tolerance 1e-12), else
+// kUncertain; k <= 0 -> kUncertain. Pure, thread-safe.
+Verdict LValueVerdict(int positive_votes, int k, double l_percent);
 
 // One processed instance of a replayed stream.
 struct ReplayTrial {

@@ -109,19 +109,17 @@ void KNearest(const DistanceTable& table, uint32_t q, int k, PosOf pos_of,
   }
 }
 
-std::vector<Neighbor> ToNeighbors(const DistanceTable& table, uint32_t q,
-                                  const std::vector<Candidate>& cand,
-                                  std::span<const Label> labels) {
-  std::vector<Neighbor> out;
-  out.reserve(cand.size());
-  for (const auto& c : cand) {
-    out.push_back(Neighbor{static_cast<int64_t>(c.j), static_cast<size_t>(c.pos), table.distance(q, c.j),
-                           labels[c.j]});
-  }
-  return out;
-}
-
 }  // namespace
+
+Verdict LValueVerdict(int positive_votes, int k, double l_percent) {
+  if (k <= 0) return Verdict::kUncertain;
+  const int majority = std::max(positive_votes, k - positive_votes);
+  const double needed = l_percent * k;
+  if (100.0 * majority >= needed - 1e-12 * std::abs(needed)) {
+    return positive_votes > k - positive_votes ? Verdict::kPositive : Verdict::kNegative;
+  }
+  return Verdict::kUncertain;
+}
 
 size_t FeatureSet::positives() const {
   return static_cast<size_t>(std::count(y.begin(), y.end(), Label::kPositive));
@@ -264,7 +262,9 @@ Result<DistanceTable> DistanceTable::Build(const FeatureSet& features, const Met
     uint32_t* o = t.order_.data() + i * n;
     for (size_t j = 0; j < n; ++j) o[j] = static_cast<uint32_t>(j);
     const double* row = t.d_.data() + i * n;
-    std::stable_sort(o, o + n, [row](uint32_t a, uint32_t b) { return row[a] < row[b]; });
+    std::sort(o, o + n, [row](uint32_t a, uint32_t b) {
+      return row[a] < row[b] || (row[a] == row[b] && a < b);
+    });
   });
   return t;
 }
@@ -303,10 +303,9 @@ Result<OnlineRun> ReplayOnline(const DistanceTable& table, std::span<const Label
     return InvalidArgument(fmt::format("experiment: {} labels for a table of {} trials",
                                        labels.size(), table.size()));
   }
-  auto rule_or = ParseDecisionRule(options.rule);
-  if (!rule_or) return std::unexpected(rule_or.error());
-  if (auto l = LValueOf(options.rule); !l) return std::unexpected(l.error());
-  const DecisionRule& rule = **rule_or;
+  auto l_or = LValueOf(options.rule);
+  if (!l_or) return std::unexpected(l_or.error());
+  const double l_percent = *l_or;
 
   const size_t n = table.size();
   const int k = options.k;
@@ -349,10 +348,11 @@ Result<OnlineRun> ReplayOnline(const DistanceTable& table, std::span<const Label
       KNearest(table, q, k,
                [&](uint32_t j) { return base_pos[j] < model_size ? base_pos[j] : int64_t{-1}; },
                cand);
-      Decision d = rule.Decide(ToNeighbors(table, q, cand, labels));
-      rt.verdict = d.verdict;
-      rt.positive_votes = d.positive_votes;
-      rt.k = d.k;
+      int pos_votes = 0;
+      for (const auto& cd : cand) pos_votes += labels[cd.j] == Label::kPositive;
+      rt.positive_votes = pos_votes;
+      rt.k = static_cast<int>(cand.size());
+      rt.verdict = LValueVerdict(pos_votes, rt.k, l_percent);
     }
     rt.verified = rt.verdict == Verdict::kUncertain;
     rt.bootstrap = bootstrapping;
@@ -719,12 +719,6 @@ Result<OfflineExperiment> RunOfflineExperiment(const FeatureSet& features,
   auto table = DistanceTable::Build(features, o.metric, o.threads);
   if (!table) return std::unexpected(table.error());
 
-  std::vector<std::unique_ptr<DecisionRule>> rules;
-  for (double l : o.l_values) {
-    auto r = ParseDecisionRule(LSpec(l));
-    if (!r) return std::unexpected(r.error());
-    rules.push_back(std::move(*r));
-  }
   const size_t nf = o.train_fractions.size(), nl = o.l_values.size();
   // Per seed, per cell, per split: tp fp tn fn unc.
   struct Counts {
@@ -759,13 +753,15 @@ Result<OfflineExperiment> RunOfflineExperiment(const FeatureSet& features,
               KNearest(*table, q, o.k,
                        [&](uint32_t j) { return train_pos[j] < m ? train_pos[j] : int64_t{-1}; },
                        cand);
-              auto nb = ToNeighbors(*table, q, cand, features.y);
+              int pos_votes = 0;
+              for (const auto& cd : cand) pos_votes += features.y[cd.j] == Label::kPositive;
               for (size_t li = 0; li < nl; ++li) {
                 Counts& c = per_seed[s][(fi * nl + li) * 2 + split];
-                Decision d = rules[li]->Decide(nb);
-                if (d.verdict == Verdict::kUncertain) {
+                const Verdict verdict =
+                    LValueVerdict(pos_votes, static_cast<int>(cand.size()), o.l_values[li]);
+                if (verdict == Verdict::kUncertain) {
                   ++c.unc;
-                } else if (d.verdict == Verdict::kPositive) {
+                } else if (verdict == Verdict::kPositive) {
                   (truth == Label::kPositive ? c.tp : c.fp)++;
                 } else {
                   (truth == Label::kNegative ? c.tn : c.fn)++;

@@ -17,6 +17,10 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+// The profile figure draws every 2nd sample of each trace (at 700 px a panel, no visible
+// difference; halves gnuplot's time on 704 traces).
+constexpr size_t kProfileStride = 2;
+
 std::string Pct(double v) { return std::isnan(v) ? "n/a" : fmt::format("{:.2f}%", 100 * v); }
 std::string Num(double v) { return std::isnan(v) ? "n/a" : fmt::format("{:.1f}", v); }
 std::string Dat(double v) { return std::isnan(v) ? "NaN" : fmt::format("{:.10g}", v); }
@@ -48,21 +52,6 @@ std::string Quote(const std::string& s) {
     }
   }
   return out + "'";
-}
-
-// Runs gnuplot on <dir>/<script>. Unavailable naming the script and the log on failure.
-Status RunGnuplot(const fs::path& dir, const std::string& script, const ReportOptions& options) {
-  const std::string log = script + ".log";
-  const std::string cmd = fmt::format("cd {} && {} {} >{} 2>&1", Quote(dir.string()),
-                                      options.gnuplot, Quote(script), Quote(log));
-  const int rc = std::system(cmd.c_str());
-  if (rc != 0) {
-    return Unavailable(fmt::format("report: gnuplot failed on {} (exit {}); see {}",
-                                   (dir / script).string(), rc, (dir / log).string()));
-  }
-  std::error_code ec;
-  fs::remove(dir / log, ec);
-  return {};
 }
 
 json VerifierJson(const VerifierOptions& v) {
@@ -134,8 +123,8 @@ Status WriteDataFigures(const fs::path& dir, const FeatureSet& features,
     std::string& out = *t.label == Label::kPositive ? pos : neg;
     (*t.label == Label::kPositive ? pos_n : neg_n)++;
     out.reserve(out.size() + ch->size() * 16);
-    for (size_t i = 0; i < ch->size(); ++i) {
-      fmt::format_to(std::back_inserter(out), "{:.4f} {:.4f}\n", i / t.trace.sample_rate_hz,
+    for (size_t i = 0; i < ch->size(); i += kProfileStride) {
+      fmt::format_to(std::back_inserter(out), "{:.4f} {:.3f}\n", i / t.trace.sample_rate_hz,
                      (*ch)[i]);
     }
     out += "\n";
@@ -148,14 +137,14 @@ Status WriteDataFigures(const fs::path& dir, const FeatureSet& features,
   std::string gp = fmt::format(
       "set terminal pngcairo size 1400,520 font 'Sans,11'\n"
       "set output 'dataset_profiles.png'\n"
-      "set multiplot layout 1,2 title 'Force profiles by class ({} trials)'\n"
+      "set multiplot layout 1,2 title 'Force profiles by class ({} trials, sample stride {})'\n"
       "set xlabel 'time [s]'\nset ylabel '{} [N]'\nset grid\nunset key\n"
       "set title 'Positive insertions ({})'\n"
       "plot 'profiles_positive.dat' using 1:2 with lines lc rgb '#1f77b4' lw 0.5\n"
       "set title 'Negative insertions ({})'\n"
       "plot 'profiles_negative.dat' using 1:2 with lines lc rgb '#d62728' lw 0.5\n"
       "unset multiplot\n",
-      pos_n + neg_n, axis, pos_n, neg_n);
+      pos_n + neg_n, kProfileStride, axis, pos_n, neg_n);
   if (auto st = WriteFile(dir / "dataset_profiles.gp", gp); !st) return st;
   written.push_back("dataset_profiles.png");
 
@@ -198,12 +187,34 @@ Status WriteDataFigures(const fs::path& dir, const FeatureSet& features,
   return {};
 }
 
+// Runs gnuplot on every script at once (one process each, in the background) and waits.
 Status RunFigures(const fs::path& dir, const std::vector<std::string>& pngs,
                   const ReportOptions& options) {
-  if (!options.figures) return {};
+  if (!options.figures || pngs.empty()) return {};
+  std::string cmd = "cd " + Quote(dir.string()) + " && (";
   for (const auto& png : pngs) {
     const std::string gp = fs::path(png).replace_extension(".gp").string();
-    if (auto st = RunGnuplot(dir, gp, options); !st) return st;
+    cmd += fmt::format("({0} {1} >{1}.log 2>&1; echo $? >{1}.rc) & ", options.gnuplot, Quote(gp));
+  }
+  cmd += "wait)";
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) {
+    return Unavailable(fmt::format("report: could not run gnuplot in {} (shell exit {})",
+                                   dir.string(), rc));
+  }
+  for (const auto& png : pngs) {
+    const std::string gp = fs::path(png).replace_extension(".gp").string();
+    std::ifstream in(dir / (gp + ".rc"));
+    int code = -1;
+    in >> code;
+    std::error_code ec;
+    fs::remove(dir / (gp + ".rc"), ec);
+    if (code != 0 || !fs::exists(dir / png)) {
+      return Unavailable(fmt::format("report: gnuplot ('{}') failed on {} (exit {}); see {}",
+                                     options.gnuplot, (dir / gp).string(), code,
+                                     (dir / (gp + ".log")).string()));
+    }
+    fs::remove(dir / (gp + ".log"), ec);
   }
   return {};
 }
@@ -401,7 +412,7 @@ Status WriteOnlineReport(const std::string& dir_s, const FeatureSet& features,
   std::string gp = fmt::format(
       "set terminal pngcairo size 1100,560 font 'Sans,11'\nset output 'window_precision_uncertain.png'\n"
       "set title 'Precision and uncertain share over a sliding window of {} instances ({})'\n"
-      "set xlabel 'instance'\nset ylabel '%'\nset yrange [0:105]\nset grid\nset key bottom right\n"
+      "set xlabel 'instance'\nset ylabel '%'\nset yrange [0:105]\nset xrange [1:*]\nset grid\nset key bottom right\n"
       "plot {}\n",
       o.verifier.window, runs_text, plot_p);
   if (auto st = WriteFile(dir / "window_precision_uncertain.gp", gp); !st) return st;
@@ -528,10 +539,10 @@ Status WriteOfflineReport(const std::string& dir_s, const FeatureSet& features,
           "set title '{1} set: {2} [%] (k = {3}, {4}, mean of {5} seeds)'\n"
           "set xlabel 'train fraction'\nset ylabel 'l-Value [%]'\n"
           "set xtics ({6})\nset ytics ({7})\nset xrange [-0.5:{8}.5]\nset yrange [-0.5:{9}.5]\n"
-          "set cbrange [0:100]\nset palette defined (0 '#440154', 50 '#21918c', 100 '#fde725')\n"
+          "set autoscale cbfix\nset palette defined (0 '#ffffcc', 0.5 '#78c679', 1 '#238443')\n"
           "unset key\n"
           "plot '{0}.dat' using 1:2:3 with image, '' using 1:2:(stringcolumn(3) eq 'NaN' ? 'n/a' : "
-          "sprintf('%.0f', $3)) with labels font 'Sans,8' tc rgb 'white'\n",
+          "sprintf('%.1f', $3)) with labels font 'Sans,8' tc rgb 'black'\n",
           base, s == 0 ? "Validation" : "Test", qty[q], o.k, o.metric.ToString(), o.seeds, xtics,
           ytics, nf - 1, nl - 1);
       if (auto st = WriteFile(dir / (base + ".gp"), gp); !st) return st;

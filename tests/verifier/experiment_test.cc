@@ -125,6 +125,21 @@ void ExpectCountersEq(const Counters& a, const Counters& b, const std::string& w
   EXPECT_EQ(a.refits, b.refits) << what;
 }
 
+// The replay's l-Value arithmetic is the library rule's, for every vote count.
+TEST(ExperimentTest, LValueVerdictEqualsLValueRule) {
+  for (double l : {0.0, 50.0, 100.0 * 6 / 11, 60.0, 72.7, 100.0 * 8 / 11, 90.0, 99.99, 100.0}) {
+    const LValueRule rule(l);
+    for (int k = 1; k <= 31; ++k) {
+      for (int pos = 0; pos <= k; ++pos) {
+        std::vector<Neighbor> nb(static_cast<size_t>(k));
+        for (int i = 0; i < k; ++i) nb[static_cast<size_t>(i)].label = i < pos ? Label::kPositive : Label::kNegative;
+        ASSERT_EQ(LValueVerdict(pos, k, l), rule.Decide(nb).verdict) << "l=" << l << " k=" << k << " pos=" << pos;
+      }
+    }
+  }
+  EXPECT_EQ(LValueVerdict(0, 0, 50), Verdict::kUncertain);
+}
+
 TEST(ExperimentTest, ShuffledOrderEqualsThePythonReimplementation) {
   auto m = Manifest();
   const auto expected = m["orders"]["shuffled_seed7"].get<std::vector<uint32_t>>();
