@@ -1,11 +1,11 @@
 // forceverify experiment gates: the gate comparison (docs/GATES.md) on the simulated cell at
 // several difficulties and, with --data, on a real dataset, from one command.
+#include <fmt/format.h>
+
 #include <cmath>
 #include <cstdio>
 #include <memory>
 #include <sstream>
-
-#include <fmt/format.h>
 
 #include "cli_util.h"
 #include "commands.h"
@@ -109,7 +109,8 @@ Status Run(const GatesCli& o) {
     sim.difficulty = difficulty;
     auto ds = SimulateDataset(sim);
     if (!ds) return std::unexpected(ds.error());
-    if (auto st = compare(ds->trials, fmt::format("simulated cell, difficulty {}", difficulty)); !st) {
+    if (auto st = compare(ds->trials, fmt::format("simulated cell, difficulty {}", difficulty));
+        !st) {
       return st;
     }
   }
@@ -135,7 +136,8 @@ void AddExperimentGatesCommand(CLI::App* experiment, int* exit_code) {
       "gates",
       "Gate comparison: every gate over a parameter sweep and the l-Value rule, online protocol, "
       "simulated cell at several difficulties and --data (docs/GATES.md)");
-  cmd->add_option("--data", o->data, "A real dataset to compare on as well (e.g. /work/shared/data/fera)");
+  cmd->add_option("--data", o->data,
+                  "A real dataset to compare on as well (e.g. /work/shared/data/fera)");
   AddDataOptions(cmd, &o->data_options);
   cmd->add_option("--difficulties", o->difficulties,
                   "Simulated-cell difficulties, comma separated, or none")

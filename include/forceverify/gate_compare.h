@@ -17,8 +17,8 @@ namespace forceverify {
 
 // One point of a sweep: a rule spec and the value of the swept parameter.
 struct GateCandidate {
-  std::string family;  // curve name: "lvalue", "wilson", "cp", "ltt", "distance+lvalue", ...
-  std::string spec;    // ParseDecisionRule spec
+  std::string family;    // curve name: "lvalue", "wilson", "cp", "ltt", "distance+lvalue", ...
+  std::string spec;      // ParseDecisionRule spec
   double parameter = 0;  // the swept value (l in percent, target, alpha, q)
   // The FP rate among accepted positives the rule promises (LTT's alpha), NaN when none.
   double promised_fp_rate = std::numeric_limits<double>::quiet_NaN();
@@ -31,11 +31,11 @@ struct GateCandidate {
 std::vector<GateCandidate> DefaultGateSweep(int k);
 
 struct GateCompareOptions {
-  VerifierOptions verifier;   // k, metric, bootstrap, refit, time model; rule is overwritten
+  VerifierOptions verifier;  // k, metric, bootstrap, refit, time model; rule is overwritten
   std::vector<GateCandidate> candidates;  // empty: DefaultGateSweep(verifier.k)
-  int runs = 10;              // >= 1; run r processes ShuffledOrder(n, seed + r)
+  int runs = 10;                          // >= 1; run r processes ShuffledOrder(n, seed + r)
   uint64_t seed = 1;
-  int threads = 0;            // <= 0: hardware concurrency
+  int threads = 0;  // <= 0: hardware concurrency
 };
 
 // Means over the runs of one candidate.
@@ -45,10 +45,10 @@ struct GateSummary {
   double verifications = 0;  // bootstrap + uncertain, per run
   double decided = 0;        // = verifications skipped
   double tp = 0, fp = 0, tn = 0, fn = 0;
-  double precision = 0;      // pooled: sum tp / sum (tp + fp) over runs; NaN when no positive
-  double seconds_saved = 0;  // decided * verification_time_s
-  int runs_with_fp = 0;      // runs with at least one false positive
-  double max_fp = 0;         // worst run
+  double precision = 0;         // pooled: sum tp / sum (tp + fp) over runs; NaN when no positive
+  double seconds_saved = 0;     // decided * verification_time_s
+  int runs_with_fp = 0;         // runs with at least one false positive
+  double max_fp = 0;            // worst run
   double accepted_fp_rate = 0;  // sum fp / sum (tp + fp): the realised FP rate of positives
   // Runs whose realised FP rate fp / (tp + fp) exceeded candidate.promised_fp_rate (LTT
   // promises this happens with probability <= delta per calibration); 0 when none promised.

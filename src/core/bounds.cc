@@ -67,8 +67,7 @@ double BinomialCdf(int64_t k, int64_t n, double p) {
   if (p == 0) return 1;
   if (p == 1) return 0;
   // P(X <= k) = 1 - I_p(k + 1, n - k), computed as the complement directly.
-  return boost::math::ibetac(static_cast<double>(k + 1), static_cast<double>(n - k), p,
-                             NoThrow());
+  return boost::math::ibetac(static_cast<double>(k + 1), static_cast<double>(n - k), p, NoThrow());
 }
 
 ProportionInterval WilsonInterval(int64_t errors, int64_t n, double confidence) {
@@ -113,8 +112,8 @@ double HoeffdingBentkusPValue(int64_t errors, int64_t n, double alpha) {
   const double nn = static_cast<double>(n);
   const double r = std::min(static_cast<double>(errors) / nn, alpha);
   // h(a, b) = a log(a/b) + (1-a) log((1-a)/(1-b)), with 0 log 0 = 0.
-  const double h = (r > 0 ? r * std::log(r / alpha) : 0.0) +
-                   (1 - r) * (std::log1p(-r) - std::log1p(-alpha));
+  const double h =
+      (r > 0 ? r * std::log(r / alpha) : 0.0) + (1 - r) * (std::log1p(-r) - std::log1p(-alpha));
   const double hoeffding = std::exp(-nn * h);
   const double bentkus = std::numbers::e * BinomialCdf(errors, n, alpha);
   return std::min({hoeffding, bentkus, 1.0});

@@ -162,8 +162,8 @@ Decision LearnThenTestRule::Decide(std::vector<Neighbor> neighbors) const {
   const LttCalibration& cal = calibration(label);
   if (!cal.min_votes) {
     decision.reason = "ltt: " + std::string(LabelWord(label)) + " not calibratable (" +
-                      std::to_string(cal.calibration_rows) + " rows, p=" +
-                      FormatDouble(std::round(cal.p_value * 1e4) / 1e4) + " > delta)";
+                      std::to_string(cal.calibration_rows) +
+                      " rows, p=" + FormatDouble(std::round(cal.p_value * 1e4) / 1e4) + " > delta)";
     return decision;
   }
   if (decision.majority_votes() >= *cal.min_votes) {
@@ -177,8 +177,8 @@ Decision LearnThenTestRule::Decide(std::vector<Neighbor> neighbors) const {
 }
 
 std::string LearnThenTestRule::Name() const {
-  std::string name = "ltt:alpha=" + FormatDouble(options_.alpha) +
-                     ":delta=" + FormatDouble(options_.delta);
+  std::string name =
+      "ltt:alpha=" + FormatDouble(options_.alpha) + ":delta=" + FormatDouble(options_.delta);
   if (options_.pvalue == PValueKind::kHoeffdingBentkus) name += ":pvalue=hb";
   return name;
 }
@@ -216,10 +216,9 @@ Decision DistanceRule::Decide(std::vector<Neighbor> neighbors) const {
     return decision;
   }
   if (!threshold_) {
-    decision.reason = calibration_rows_ == 0
-                          ? "distance: not calibrated yet"
-                          : "distance: " + std::to_string(calibration_rows_) +
-                                " rows too few for q=" + FormatDouble(q_);
+    decision.reason = calibration_rows_ == 0 ? "distance: not calibrated yet"
+                                             : "distance: " + std::to_string(calibration_rows_) +
+                                                   " rows too few for q=" + FormatDouble(q_);
     return decision;
   }
   double stat = decision.neighbors.back().distance;
@@ -318,14 +317,14 @@ std::unexpected<Error> SpecError(std::string_view spec, const std::string& what)
 
 // "name:key=value:key=value" -> key/value map; InvalidArgument on a malformed field or a
 // key not in `allowed`.
-Result<std::map<std::string, std::string>> ParseFields(std::string_view spec,
-                                                       std::initializer_list<std::string_view> allowed) {
+Result<std::map<std::string, std::string>> ParseFields(
+    std::string_view spec, std::initializer_list<std::string_view> allowed) {
   std::map<std::string, std::string> out;
   size_t pos = spec.find(':');
   while (pos != std::string_view::npos) {
     const size_t next = spec.find(':', pos + 1);
-    const std::string_view field =
-        spec.substr(pos + 1, next == std::string_view::npos ? std::string_view::npos : next - pos - 1);
+    const std::string_view field = spec.substr(
+        pos + 1, next == std::string_view::npos ? std::string_view::npos : next - pos - 1);
     const size_t eq = field.find('=');
     if (eq == std::string_view::npos || eq == 0) {
       return SpecError(spec, "field '" + std::string(field) + "' is not key=value");
@@ -354,7 +353,8 @@ Result<double> Number(std::string_view spec, const std::map<std::string, std::st
     return SpecError(spec, "missing field '" + key + "'");
   }
   const auto value = internal::ParseDouble(it->second);
-  const std::string range = "(" + FormatDouble(lo) + ", " + FormatDouble(hi) + (hi_closed ? "]" : ")");
+  const std::string range =
+      "(" + FormatDouble(lo) + ", " + FormatDouble(hi) + (hi_closed ? "]" : ")");
   if (!value || !(*value > lo) || !(hi_closed ? *value <= hi : *value < hi)) {
     return SpecError(spec, key + " must be in " + range + ", got " + it->second);
   }
@@ -375,7 +375,8 @@ Result<std::unique_ptr<DecisionRule>> ParseGateRule(std::string_view spec) {
     size_t start = 0;
     while (true) {
       const size_t plus = spec.find('+', start);
-      const std::string_view part = spec.substr(start, plus == std::string_view::npos ? plus : plus - start);
+      const std::string_view part =
+          spec.substr(start, plus == std::string_view::npos ? plus : plus - start);
       if (part.empty()) return SpecError(spec, "empty part in conjunction");
       auto rule = ParseDecisionRule(part);
       if (!rule) return std::unexpected(rule.error());

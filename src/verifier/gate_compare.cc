@@ -2,9 +2,10 @@
 // seeded shuffles; reports (Markdown, CSV, JSON, gnuplot figure).
 #include "forceverify/gate_compare.h"
 
+#include <fmt/format.h>
+
 #include <atomic>
 #include <charconv>
-#include <optional>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -12,10 +13,9 @@
 #include <limits>
 #include <map>
 #include <mutex>
-#include <thread>
-
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <thread>
 
 #include "forceverify/decision.h"
 #include "forceverify/gates.h"
@@ -31,7 +31,6 @@ std::string Shortest(double v) {
   const auto res = std::to_chars(buf, buf + sizeof(buf), v);
   return std::string(buf, res.ptr);
 }
-
 
 // One online run of `spec` over `order` with a perfect oracle (the dataset label).
 Result<Counters> RunOnce(const FeatureSet& features, const VerifierOptions& base,
@@ -102,7 +101,8 @@ Result<GateComparison> RunGateComparison(const FeatureSet& features, std::string
                                          const GateCompareOptions& options,
                                          const ProgressFn& progress) {
   if (options.runs < 1) {
-    return InvalidArgument("gate comparison: runs must be >= 1, got " + std::to_string(options.runs));
+    return InvalidArgument("gate comparison: runs must be >= 1, got " +
+                           std::to_string(options.runs));
   }
   if (features.size() == 0) return InvalidArgument("gate comparison: empty feature set");
   if (auto st = options.verifier.Validate(); !st) return std::unexpected(st.error());
@@ -128,8 +128,9 @@ Result<GateComparison> RunGateComparison(const FeatureSet& features, std::string
   std::atomic<size_t> next{0}, done{0};
   std::mutex mu;
   std::optional<Error> failure;
-  int threads = options.threads > 0 ? options.threads
-                                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int threads = options.threads > 0
+                    ? options.threads
+                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   threads = std::min<int>(threads, static_cast<int>(jobs));
   auto worker = [&] {
     for (size_t j = next++; j < jobs; j = next++) {
@@ -166,8 +167,8 @@ Result<GateComparison> RunGateComparison(const FeatureSet& features, std::string
       s.fn += static_cast<double>(c.fn);
       s.runs_with_fp += c.fp > 0;
       s.max_fp = std::max(s.max_fp, static_cast<double>(c.fp));
-      if (c.tp + c.fp > 0 && static_cast<double>(c.fp) >
-                                 candidates[ci].promised_fp_rate * static_cast<double>(c.tp + c.fp)) {
+      if (c.tp + c.fp > 0 && static_cast<double>(c.fp) > candidates[ci].promised_fp_rate *
+                                                             static_cast<double>(c.tp + c.fp)) {
         ++s.runs_above_promise;  // false when nothing is promised (NaN)
       }
       tp += static_cast<double>(c.tp);
@@ -192,7 +193,8 @@ std::string GateComparisonMarkdown(const GateComparison& comparison) {
   std::string md = fmt::format(
       "### {}\n\n{} trials ({} positive), {} runs, k={}, {}, bootstrap {}, refit every {}\n\n"
       "| rule | verifications | FP | runs with FP | max FP | precision | FN | decided | "
-      "seconds saved | runs FP rate > promise |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+      "seconds saved | runs FP rate > promise "
+      "|\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
       comparison.setting, comparison.samples, comparison.positives, comparison.options.runs,
       comparison.options.verifier.k, comparison.options.verifier.metric.ToString(),
       comparison.options.verifier.bootstrap_min_total, comparison.options.verifier.refit_every);
@@ -204,7 +206,8 @@ std::string GateComparisonMarkdown(const GateComparison& comparison) {
         s.decided, s.seconds_saved,
         std::isnan(s.candidate.promised_fp_rate)
             ? std::string("-")
-            : fmt::format("{}/{} (α={})", s.runs_above_promise, s.runs, s.candidate.promised_fp_rate));
+            : fmt::format("{}/{} (α={})", s.runs_above_promise, s.runs,
+                          s.candidate.promised_fp_rate));
   }
   return md + "\n";
 }
@@ -231,8 +234,9 @@ Status WriteGateReport(const std::string& dir, const std::vector<GateComparison>
   if (ec) return IOError("gate report: cannot create '" + dir + "': " + ec.message());
   const fs::path d(dir);
 
-  std::string md = "# Gate comparison\n\nMeans per run of the online protocol (perfect oracle); "
-                   "FP = accepted positives that are negative.\n\n";
+  std::string md =
+      "# Gate comparison\n\nMeans per run of the online protocol (perfect oracle); "
+      "FP = accepted positives that are negative.\n\n";
   std::string csv =
       "setting,family,spec,parameter,runs,verifications,decided,tp,fp,tn,fn,precision,"
       "runs_with_fp,max_fp,seconds_saved,promised_fp_rate,runs_above_promise\n";

@@ -49,7 +49,8 @@ void ExpectClose(double got, double want, double abs_tol, const std::string& wha
 }
 
 TEST(BoundsTest, MatchesScipyFixtures) {
-  const std::string path = std::string(FV_SOURCE_DIR) + "/tests/reference/fixtures/bounds/bounds.json";
+  const std::string path =
+      std::string(FV_SOURCE_DIR) + "/tests/reference/fixtures/bounds/bounds.json";
   std::ifstream in(path);
   ASSERT_TRUE(in) << "cannot open " << path;
   const auto data = nlohmann::json::parse(in);

@@ -57,11 +57,13 @@ TEST(GateParseTest, ErrorsNameTheField) {
   } cases[] = {
       {"wilson:target=2", "decision rule 'wilson:target=2': target must be in (0, 1], got 2"},
       {"wilson", "decision rule 'wilson': missing field 'target'"},
-      {"cp:target=0.2:conf=1", "decision rule 'cp:target=0.2:conf=1': conf must be in (0, 1), got 1"},
+      {"cp:target=0.2:conf=1",
+       "decision rule 'cp:target=0.2:conf=1': conf must be in (0, 1), got 1"},
       {"cp:target=0.2:cnf=0.9",
        "decision rule 'cp:target=0.2:cnf=0.9': unknown field 'cnf' (expected target, conf)"},
       {"ltt:alpha=abc", "decision rule 'ltt:alpha=abc': alpha must be in (0, 1), got abc"},
-      {"ltt:alpha=0.1:pvalue=t", "decision rule 'ltt:alpha=0.1:pvalue=t': pvalue must be binomial or hb, got t"},
+      {"ltt:alpha=0.1:pvalue=t",
+       "decision rule 'ltt:alpha=0.1:pvalue=t': pvalue must be binomial or hb, got t"},
       {"distance:q=0.9:q=0.8", "decision rule 'distance:q=0.9:q=0.8': field 'q' given twice"},
       {"distance:0.9", "decision rule 'distance:0.9': field '0.9' is not key=value"},
       {"distance:q=0.9+", "decision rule 'distance:q=0.9+': empty part in conjunction"},
@@ -101,7 +103,8 @@ TEST(NeighborhoodBoundTest, AcceptsExactlyWhenTheBoundIsBelowTarget) {
   // k = 11 at 95%: unanimity gives Wilson 0.1975 and CP 0.2384, so target 0.2 separates them.
   EXPECT_EQ(NeighborhoodBoundRule(BoundKind::kWilson, 0.2, 0.95).Decide(Votes(11, 11)).verdict,
             Verdict::kPositive);
-  const Decision cp = NeighborhoodBoundRule(BoundKind::kClopperPearson, 0.2, 0.95).Decide(Votes(11, 11));
+  const Decision cp =
+      NeighborhoodBoundRule(BoundKind::kClopperPearson, 0.2, 0.95).Decide(Votes(11, 11));
   EXPECT_EQ(cp.verdict, Verdict::kUncertain);
   EXPECT_EQ(cp.reason, "cp upper 0.2384 > target 0.2 (0/11 disagree)");
 }
@@ -212,7 +215,8 @@ TEST(LearnThenTestTest, FalsePositiveRateAboveAlphaAtMostDeltaOfRuns) {
       std::mt19937_64 rng(42 + static_cast<uint64_t>(delta * 100));
       int violations = 0, useful = 0;
       for (int r = 0; r < runs; ++r) {
-        const LttCalibration cal = CalibrateLtt(SyntheticCalibration(rng, rows), Label::kPositive, 11, options);
+        const LttCalibration cal =
+            CalibrateLtt(SyntheticCalibration(rng, rows), Label::kPositive, 11, options);
         if (!cal.min_votes) continue;  // abstains on every positive: no false positives
         violations += TrueRisk(*cal.min_votes) > options.alpha;
         useful += *cal.min_votes <= 9;
@@ -241,8 +245,10 @@ TEST(LearnThenTestTest, EmpiricalThresholdWouldViolate) {
           err += v.label != v.majority;
         }
       }
-      if (acc > 0 && err <= 0.05 * acc) chosen = lambda;
-      else break;
+      if (acc > 0 && err <= 0.05 * acc)
+        chosen = lambda;
+      else
+        break;
     }
     violations += chosen <= 11 && TrueRisk(chosen) > 0.05;
   }
@@ -295,7 +301,7 @@ TEST(DistanceRuleTest, ConformalQuantileRank) {
   for (int i = 1; i <= 19; ++i) v.push_back(i);
   EXPECT_EQ(DistanceRule::ConformalQuantile(v, 0.95), 19.0);  // rank ceil(20 * .95) = 19
   EXPECT_EQ(DistanceRule::ConformalQuantile(v, 0.5), 10.0);
-  EXPECT_FALSE(DistanceRule::ConformalQuantile(v, 0.96));     // rank 20 > 19
+  EXPECT_FALSE(DistanceRule::ConformalQuantile(v, 0.96));  // rank 20 > 19
   EXPECT_FALSE(DistanceRule::ConformalQuantile({}, 0.5));
 }
 

@@ -94,7 +94,8 @@ TEST(GateCompareTest, BadSpecIsNamed) {
   options.candidates = {{"x", "wilson:target=7", 7}};
   auto cmp = RunGateComparison(features, "sim", options);
   ASSERT_FALSE(cmp);
-  EXPECT_EQ(cmp.error().message, "decision rule 'wilson:target=7': target must be in (0, 1], got 7");
+  EXPECT_EQ(cmp.error().message,
+            "decision rule 'wilson:target=7': target must be in (0, 1], got 7");
   options.candidates.clear();
   options.runs = 0;
   EXPECT_EQ(RunGateComparison(features, "sim", options).error().message,
