@@ -176,6 +176,10 @@ class TrialStore {
   // Appends many trials in ONE transaction: all or none. The new ids, in order.
   Result<std::vector<int64_t>> InsertTrials(int64_t task_id, std::span<const Trial> trials,
                                             LabelSource source, std::string_view note = "");
+  // Appends traces[i] with records[i] for every i in ONE transaction: all or none
+  // (InvalidArgument when the spans differ in length). The new ids, in order.
+  Result<std::vector<int64_t>> InsertTrialRecords(int64_t task_id, std::span<const Trace> traces,
+                                                  std::span<const TrialRecord> records);
 
   Result<StoredTrial> GetTrial(int64_t trial_id);  // kNotFound naming the id
   // Trials of a task in processing order, [offset, offset + limit); limit < 0 = all.

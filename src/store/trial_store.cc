@@ -75,7 +75,6 @@ struct TrialStore::Impl {
     t.name = st->Text(1);
     t.feature_params = st->Text(2);
     t.created_unix_ms = st->Int(3);
-    st->Reset();
     return t;
   }
 
@@ -84,6 +83,7 @@ struct TrialStore::Impl {
     if (!st) return std::unexpected(st.error());
     (*st)->Bind(1, id);
     auto t = ReadTask(*st);
+    (*st)->Reset();
     if (!t && t.error().code == ErrorCode::kNotFound) {
       return NotFound(fmt::format("{}: no task with id {}", Where(), id));
     }
@@ -462,6 +462,7 @@ Result<int64_t> TrialStore::EnsureTask(std::string_view name, const FeatureParam
   if (!st) return std::unexpected(st.error());
   (*st)->Bind(1, name);
   auto t = impl_->ReadTask(*st);
+  (*st)->Reset();
   if (t) {
     if (t->feature_params != wanted) {
       return Conflict(fmt::format("{}: task '{}' uses features '{}', not '{}'", impl_->Where(),
@@ -487,6 +488,7 @@ Result<TaskInfo> TrialStore::GetTask(std::string_view name) {
   if (!st) return std::unexpected(st.error());
   (*st)->Bind(1, name);
   auto t = impl_->ReadTask(*st);
+  (*st)->Reset();
   if (!t && t.error().code == ErrorCode::kNotFound) {
     return NotFound(fmt::format("{}: no task '{}'", impl_->Where(), name));
   }
@@ -564,6 +566,35 @@ Result<std::vector<int64_t>> TrialStore::InsertTrials(int64_t task_id,
     if (!id) {
       return MakeError(id.error().code, fmt::format("trial {} of {} ('{}'): {}; nothing stored",
                                                     i + 1, trials.size(), trials[i].trace.id,
+                                                    id.error().message));
+    }
+    ids.push_back(*id);
+  }
+  FV_TRY(tx.Commit());
+  return ids;
+}
+
+Result<std::vector<int64_t>> TrialStore::InsertTrialRecords(int64_t task_id,
+                                                            std::span<const Trace> traces,
+                                                            std::span<const TrialRecord> records) {
+  std::lock_guard lock(impl_->mu);
+  if (traces.size() != records.size()) {
+    return InvalidArgument(fmt::format("InsertTrialRecords: {} traces but {} records",
+                                       traces.size(), records.size()));
+  }
+  FV_TRY(impl_->CheckWritable());
+  Transaction tx(impl_->c);
+  FV_TRY(tx.Begin());
+  auto task = impl_->TaskById(task_id);
+  if (!task) return std::unexpected(task.error());
+  const int64_t now = NowUnixMs();
+  std::vector<int64_t> ids;
+  ids.reserve(traces.size());
+  for (size_t i = 0; i < traces.size(); ++i) {
+    auto id = impl_->InsertOne(task_id, task->feature_params, traces[i], records[i], now);
+    if (!id) {
+      return MakeError(id.error().code, fmt::format("trial {} of {} ('{}'): {}; nothing stored",
+                                                    i + 1, traces.size(), traces[i].id,
                                                     id.error().message));
     }
     ids.push_back(*id);
