@@ -8,7 +8,11 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "forceverify/experiment.h"
 #include "forceverify/io/dataset.h"
+#include "forceverify/sim.h"
+#include "forceverify/store_replay.h"
+#include "store_cli.h"
 #include "forceverify/signal.h"
 #include "forceverify/store.h"
 
@@ -218,6 +222,69 @@ void Finish(int* exit_code, const Status& s) {
 }
 
 }  // namespace
+
+void AddOnlineStoreOptions(CLI::App* cmd, OnlineStoreOptions* options) {
+  cmd->add_option("--store", options->path,
+                  "Persist the run to this trial store (SQLite) and resume it if the store "
+                  "already holds part of it (one run, one l)");
+  cmd->add_option("--store-task", options->task, "Store task of the run")->capture_default_str();
+  cmd->add_option("--store-max-new", options->max_new,
+                  "With --store: stop after this many new instances (-1: to the end)")
+      ->capture_default_str();
+}
+
+Status RunOnlineStored(const OnlineStoreOptions& o, const std::vector<Trial>& trials,
+                       VerifierOptions verifier, std::span<const double> l_values,
+                       bool given_order, uint64_t seed, bool quiet) {
+  if (l_values.size() != 1) {
+    return InvalidArgument(fmt::format("--store: persists one run with one l, got {} l values "
+                                       "(pass --l with a single value)",
+                                       l_values.size()));
+  }
+  verifier.rule = fmt::format("lvalue:{}", l_values[0]);
+  if (auto s = verifier.Validate(); !s) return s;
+  std::vector<Trial> stream;
+  stream.reserve(trials.size());
+  if (given_order) {
+    stream = trials;
+  } else {
+    for (uint32_t i : ShuffledOrder(trials.size(), seed)) stream.push_back(trials[i]);
+  }
+  auto oracle = SimulatedOracle::Create(stream, {});
+  if (!oracle) return std::unexpected(oracle.error());
+  auto store = TrialStore::Open(o.path);
+  if (!store) return std::unexpected(store.error());
+  StoredOnlineOptions so;
+  so.task = o.task;
+  so.verifier = verifier;
+  so.max_new = o.max_new;
+  auto run = RunOnlineWithStore(*store, stream, *oracle, so);
+  if (!run) return std::unexpected(run.error());
+  if (!quiet) {
+    const Counters& c = run->counters;
+    std::printf("store %s task '%s': %s at instance %lld (replayed %lld stored, %lld pending "
+                "skipped), processed %lld now, %lld of %zu done\n",
+                o.path.c_str(), o.task.c_str(), run->resumed_at > 0 ? "resumed" : "started",
+                static_cast<long long>(run->resumed_at),
+                static_cast<long long>(run->rebuild.replayed),
+                static_cast<long long>(run->rebuild.skipped_pending),
+                static_cast<long long>(run->processed_now),
+                static_cast<long long>(run->resumed_at + run->processed_now), stream.size());
+    std::printf("rule %s, k %d, %s order%s: processed %lld, verifications %lld (bootstrap %lld, "
+                "uncertain %lld), decided %lld, base %lld, TP %lld FP %lld TN %lld FN %lld, "
+                "precision %.4f, recall %.4f\n",
+                verifier.rule.c_str(), verifier.k, given_order ? "given" : "shuffled",
+                given_order ? "" : fmt::format(" (seed {})", seed).c_str(),
+                static_cast<long long>(c.processed), static_cast<long long>(c.verifications()),
+                static_cast<long long>(c.bootstrap_verifications),
+                static_cast<long long>(c.uncertain_verifications),
+                static_cast<long long>(c.decided), static_cast<long long>(c.base_size),
+                static_cast<long long>(c.tp), static_cast<long long>(c.fp),
+                static_cast<long long>(c.tn), static_cast<long long>(c.fn), c.precision(),
+                c.recall());
+  }
+  return {};
+}
 
 void AddStoreCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<StoreArgs>();

@@ -113,7 +113,10 @@ TEST(StoreCrashTest, EveryAcknowledgedLabelSurvivesSigkill) {
   auto check = store->IntegrityCheck();
   ASSERT_TRUE(check);
   EXPECT_EQ(*check, "ok");
-  EXPECT_EQ(acked.size(), static_cast<size_t>(kLabels));
+  // A kill between a commit and its "ack" line leaves a stored label that was never
+  // acknowledged (the next writer skips it): at most one per kill.
+  EXPECT_LE(acked.size(), static_cast<size_t>(kLabels));
+  EXPECT_GE(acked.size(), static_cast<size_t>(kLabels - kills));
   int missing = 0;
   for (long long id : acked) {
     auto t = store->GetTrial(id);
