@@ -17,7 +17,7 @@ if (!existsSync(chromiumPath) || !existsSync(path.join(webDir, "node_modules/pla
   console.log("SKIP: needs /usr/bin/chromium and web/node_modules (scripts/install-web.sh)");
   process.exit(77);
 }
-const require = createRequire(path.join(webDir, "package.json"));
+const require = createRequire(path.resolve(webDir, "package.json"));
 const { chromium } = require("playwright-core");
 
 function Fail(message) { throw new Error(message); }
