@@ -67,7 +67,8 @@ class FakeNetFt {
         }
         continue;
       }
-      if (!streaming || seq - first_ > 5000) continue;
+      // 1100 records in few datagrams fit the default socket buffer even if the client stalls.
+      if (!streaming || seq - first_ > 1100) continue;
       std::vector<uint8_t> datagram;
       for (size_t r = 0; r < per_datagram_; ++r, ++seq) {
         if (lost_.contains(seq - first_)) continue;
@@ -78,7 +79,7 @@ class FakeNetFt {
       if (!datagram.empty()) {
         ::sendto(fd_, datagram.data(), datagram.size(), 0, reinterpret_cast<sockaddr*>(&peer), plen);
       }
-      std::this_thread::sleep_for(std::chrono::microseconds(50));  // keep the socket buffer unfilled
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
     }
   }
   int fd_ = -1;
@@ -117,7 +118,7 @@ NetFtCaptureOptions Options(uint16_t port) {
 }
 
 TEST(RtdeNetFtTest, CaptureThroughTheRecorderIsExact) {
-  FakeNetFt device(4000000000u, {}, 3);  // rdt_sequence wraps no earlier than 4.29e9
+  FakeNetFt device(4000000000u, {}, 40);  // rdt_sequence wraps no earlier than 4.29e9
   auto c = CaptureNetFtTrial(Options(device.port()));
   ASSERT_TRUE(c.has_value()) << c.error().ToString();
   ASSERT_EQ(c->trace.num_samples(), 1000u);
@@ -133,7 +134,7 @@ TEST(RtdeNetFtTest, CaptureThroughTheRecorderIsExact) {
 }
 
 TEST(RtdeNetFtTest, LostDatagramsAndBadStatusAreReported) {
-  FakeNetFt lossy(0, {100, 101, 102, 500}, 1);
+  FakeNetFt lossy(0, {100, 101, 102, 500}, 25);
   auto c = CaptureNetFtTrial(Options(lossy.port()));
   ASSERT_FALSE(c.has_value());
   EXPECT_EQ(c.error().code, ErrorCode::kCorruption);
