@@ -5,7 +5,8 @@
 //
 // Durability: journal_mode=WAL, synchronous=FULL. Every mutating call is one transaction;
 // it returns only after COMMIT returned, so an acknowledged write survives a crash (SIGKILL,
-// power loss within what the disk's fsync promises).
+// power loss within what the disk's fsync promises). StoreOpenOptions::fast_trial_inserts
+// relaxes this for unlabelled trial rows only (never for labels).
 //
 // Safety: a file that is not a forceverify store (a foreign SQLite database: other
 // application_id, or any other file) is refused with kCorruption "not a forceverify store",
@@ -51,6 +52,12 @@ struct StoreOpenOptions {
   int busy_timeout_ms = 5000;     // wait for a lock held by another connection, >= 0
   bool read_only = false;         // SQLITE_OPEN_READONLY: every mutating call fails
   bool check_integrity = false;   // run PRAGMA quick_check on open (O(file size))
+  // Trial inserts (InsertTrial, unlabelled rows) commit with synchronous=NORMAL instead of
+  // FULL: still atomic and durable against a crash of the process (SIGKILL), but a power loss
+  // may lose the newest unlabelled trials. Label commits always stay FULL, and a FULL commit
+  // makes every earlier row durable too, so a durable label never refers to a lost trial.
+  // For the cell service, where an fsync per submitted trial would dominate the latency.
+  bool fast_trial_inserts = false;
 };
 
 // Wall-clock time stamps are Unix epoch milliseconds (UTC).

@@ -372,7 +372,10 @@ Result<std::unique_ptr<Service>> Service::Create(ServiceOptions options, const s
   if (auto s = options.Validate(); !s) return std::unexpected(s.error());
   auto impl = std::make_unique<Impl>();
   impl->options = std::move(options);
-  auto store = TrialStore::Open(store_path);
+  // Submitted (unlabelled) trials skip the per-commit fsync; labels stay fsync'd (store.h).
+  StoreOpenOptions store_options;
+  store_options.fast_trial_inserts = true;
+  auto store = TrialStore::Open(store_path, store_options);
   if (!store) return std::unexpected(store.error());
   impl->store.emplace(std::move(*store));
   for (const TaskConfig& config : impl->options.tasks) {

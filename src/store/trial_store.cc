@@ -535,6 +535,17 @@ Result<int64_t> TrialStore::InsertTrial(int64_t task_id, const Trace& trace,
                                         const TrialRecord& record) {
   std::lock_guard lock(impl_->mu);
   FV_TRY(impl_->CheckWritable());
+  // synchronous is a per-connection setting read at commit time; every other writer sets
+  // nothing, so restore FULL before returning on every path.
+  const bool relaxed = impl_->options.fast_trial_inserts;
+  if (relaxed) FV_TRY(impl_->c.Exec("PRAGMA synchronous = NORMAL"));
+  struct RestoreFull {
+    store::Connection& c;
+    bool active;
+    ~RestoreFull() {
+      if (active) (void)c.Exec("PRAGMA synchronous = FULL");
+    }
+  } restore{impl_->c, relaxed};
   Transaction tx(impl_->c);
   FV_TRY(tx.Begin());
   auto task = impl_->TaskById(task_id);
