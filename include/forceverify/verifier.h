@@ -13,7 +13,7 @@
 //      join the base set. The bootstrap completes in the Record() of the instance whose
 //      addition makes the base hold >= max(bootstrap_min_total, k) trials and
 //      >= min_per_class() trials of each class. That same Record() fits the model (refit
-//      #1: the model is a copy of the whole base, including this instance) and sets the
+//      #1: the model is the whole base, including this instance) and sets the
 //      refit counter to 0. Every instance recorded before and including that one counts
 //      as a bootstrap verification. Once complete the bootstrap never restarts.
 //   2. After the bootstrap, each instance is decided by the model as it was at the last
@@ -37,7 +37,8 @@
 // THREAD SAFETY. Decide()/DecideFeatures() are const and may run on any number of threads
 // concurrently with each other and with ONE thread calling Record() (the fitted model and
 // rule are an immutable snapshot swapped under a mutex; a decision uses the snapshot it
-// started with). Record(), counters(), window(), base(), model() and bootstrapping() must
+// started with; the model is a NeighborIndex::Snapshot() of the base, which shares the
+// base's blocks and is not disturbed by the Add()s of later Record()s). Record(), counters(), window(), base(), model() and bootstrapping() must
 // not race with Record(): serialise them on the caller's side.
 #pragma once
 

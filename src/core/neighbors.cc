@@ -190,20 +190,82 @@ double Metric::Distance(std::span<const double> a, std::span<const double> b) co
 
 NeighborIndex::NeighborIndex(Metric metric, size_t dim) : metric_(metric), dim_(dim) {}
 
-std::span<const double> NeighborIndex::row(size_t index) const {
-  return std::span<const double>(rows_.data() + index * dim_, dim_);
+// A copy shares the blocks but never appends into them (owns_tail_ stays with the original).
+NeighborIndex::NeighborIndex(const NeighborIndex& other)
+    : metric_(other.metric_), dim_(other.dim_), size_(other.size_), blocks_(other.blocks_) {}
+
+NeighborIndex& NeighborIndex::operator=(const NeighborIndex& other) {
+  if (this == &other) return *this;
+  metric_ = other.metric_;
+  dim_ = other.dim_;
+  size_ = other.size_;
+  blocks_ = other.blocks_;
+  owns_tail_ = false;
+  return *this;
+}
+
+NeighborIndex::NeighborIndex(NeighborIndex&& other) noexcept
+    : metric_(other.metric_),
+      dim_(other.dim_),
+      size_(std::exchange(other.size_, 0)),
+      blocks_(std::move(other.blocks_)),
+      owns_tail_(std::exchange(other.owns_tail_, false)) {
+  other.blocks_.clear();
+}
+
+NeighborIndex& NeighborIndex::operator=(NeighborIndex&& other) noexcept {
+  if (this == &other) return *this;
+  metric_ = other.metric_;
+  dim_ = other.dim_;
+  size_ = std::exchange(other.size_, 0);
+  blocks_ = std::move(other.blocks_);
+  other.blocks_.clear();
+  owns_tail_ = std::exchange(other.owns_tail_, false);
+  return *this;
+}
+
+std::shared_ptr<NeighborIndex::Block> NeighborIndex::NewBlock() const {
+  auto block = std::make_shared<Block>();
+  // Not value-initialised: rows are written by Add() before any reader can see them.
+  block->rows = std::make_unique_for_overwrite<double[]>(kBlockRows * dim_);
+  if (metric_.kind == MetricKind::kCosine) {
+    block->normalized = std::make_unique_for_overwrite<double[]>(kBlockRows * dim_);
+  }
+  block->ids = std::make_unique_for_overwrite<int64_t[]>(kBlockRows);
+  block->labels = std::make_unique_for_overwrite<Label[]>(kBlockRows);
+  return block;
 }
 
 Status NeighborIndex::Add(int64_t id, std::span<const double> x, Label label) {
   if (auto ok = CheckMetric(metric_); !ok) return ok;
   if (auto ok = CheckVector(x, dim_, "trial " + std::to_string(id)); !ok) return ok;
-  rows_.insert(rows_.end(), x.begin(), x.end());
-  if (metric_.kind == MetricKind::kCosine) {
-    normalized_.resize(rows_.size());
-    NormalizeInto(x.data(), dim_, normalized_.data() + (rows_.size() - dim_));
+  const size_t slot = size_ % kBlockRows;
+  if (slot == 0) {
+    blocks_.push_back(NewBlock());
+    owns_tail_ = true;
+  } else if (!owns_tail_) {
+    // Copy on write: the partial last block is shared with the index this one was copied
+    // from (or a copy of it), which may append into it; take a private copy of its prefix.
+    auto fresh = NewBlock();
+    const Block& old = *blocks_.back();
+    std::copy_n(old.rows.get(), slot * dim_, fresh->rows.get());
+    if (metric_.kind == MetricKind::kCosine) {
+      std::copy_n(old.normalized.get(), slot * dim_, fresh->normalized.get());
+    }
+    std::copy_n(old.ids.get(), slot, fresh->ids.get());
+    std::copy_n(old.labels.get(), slot, fresh->labels.get());
+    blocks_.back() = std::move(fresh);
+    owns_tail_ = true;
   }
-  ids_.push_back(id);
-  labels_.push_back(label);
+  Block& block = *blocks_.back();
+  double* dst = block.rows.get() + slot * dim_;
+  std::copy(x.begin(), x.end(), dst);
+  if (metric_.kind == MetricKind::kCosine) {
+    NormalizeInto(x.data(), dim_, block.normalized.get() + slot * dim_);
+  }
+  block.ids[slot] = id;
+  block.labels[slot] = label;
+  ++size_;
   return {};
 }
 
@@ -222,15 +284,38 @@ Result<std::vector<Neighbor>> NeighborIndex::Search(std::span<const double> quer
   if (metric_.kind == MetricKind::kCosine) {
     std::vector<double> q(dim_);
     NormalizeInto(query.data(), dim_, q.data());
-    // One matrix-vector product over the contiguous normalised rows.
-    const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
-        rows(normalized_.data(), static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(dim_));
     const Eigen::Map<const Eigen::VectorXd> qv(q.data(), static_cast<Eigen::Index>(dim_));
-    const Eigen::VectorXd dots = rows * qv;
-    for (size_t i = 0; i < n; ++i) keyed[i] = {ClipCosine(1.0 - dots[static_cast<Eigen::Index>(i)]), i};
+    if (n == 1) {
+      // What the Eigen product below did for a single row (its inner-product fallback).
+      const Eigen::Map<const Eigen::VectorXd> r(blocks_[0]->normalized.get(),
+                                                static_cast<Eigen::Index>(dim_));
+      keyed[0] = {ClipCosine(1.0 - r.dot(qv)), 0};
+    } else {
+      // Eigen's row-major matrix-vector kernel, block by block (what `rows * qv` runs on a
+      // contiguous matrix). Blocks hold a multiple of 8 rows, so every row falls in the same
+      // row group as in one product over all n rows: the dots are equal bit for bit.
+      using LhsMapper = Eigen::internal::const_blas_data_mapper<double, Eigen::Index, Eigen::RowMajor>;
+      using RhsMapper = Eigen::internal::const_blas_data_mapper<double, Eigen::Index, Eigen::ColMajor>;
+      using Gemv = Eigen::internal::general_matrix_vector_product<
+          Eigen::Index, double, LhsMapper, Eigen::RowMajor, false, double, RhsMapper, false>;
+      std::vector<double> dots(std::min(n, kBlockRows));
+      for (size_t b = 0, start = 0; start < n; ++b, start += kBlockRows) {
+        const size_t rows = std::min(kBlockRows, n - start);
+        std::fill_n(dots.begin(), rows, 0.0);
+        Gemv::run(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(dim_),
+                  LhsMapper(blocks_[b]->normalized.get(), static_cast<Eigen::Index>(dim_)),
+                  RhsMapper(q.data(), 1), dots.data(), 1, 1.0);
+        for (size_t i = 0; i < rows; ++i) keyed[start + i] = {ClipCosine(1.0 - dots[i]), start + i};
+      }
+    }
   } else {
-    const double* base = rows_.data();
-    for (size_t i = 0; i < n; ++i) keyed[i] = {kernel.Key(base + i * dim_, query.data(), dim_), i};
+    for (size_t b = 0, start = 0; start < n; ++b, start += kBlockRows) {
+      const size_t rows = std::min(kBlockRows, n - start);
+      const double* base = blocks_[b]->rows.get();
+      for (size_t i = 0; i < rows; ++i) {
+        keyed[start + i] = {kernel.Key(base + i * dim_, query.data(), dim_), start + i};
+      }
+    }
   }
   // (key, index) is a total order: ties at equal distance go to the lower insertion index.
   const auto kth = keyed.begin() + (k - 1);
@@ -241,7 +326,7 @@ Result<std::vector<Neighbor>> NeighborIndex::Search(std::span<const double> quer
   out.reserve(static_cast<size_t>(k));
   for (int r = 0; r < k; ++r) {
     const auto& [key, index] = keyed[static_cast<size_t>(r)];
-    out.push_back(Neighbor{ids_[index], index, kernel.KeyToDistance(key), labels_[index]});
+    out.push_back(Neighbor{id(index), index, kernel.KeyToDistance(key), label(index)});
   }
   return out;
 }

@@ -271,7 +271,10 @@ Status Verifier::Record(const Outcome& outcome) {
 
 void Verifier::Refit() {
   auto snap = std::make_shared<Snapshot>();
-  snap->model = std::make_shared<const NeighborIndex>(*base_);
+  // A snapshot shares the base's append-only blocks: O(base / block), not a copy of the rows.
+  // Later Add()s to the base write only rows past the snapshot's size, so Decide() threads may
+  // search it while Record() keeps adding (see neighbors.h).
+  snap->model = std::make_shared<const NeighborIndex>(base_->Snapshot());
   snap->rule = rule_;
   try {
     if (auto fitted = rule_->Fit(*snap->model, options_.k)) snap->rule = std::move(fitted);

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -274,6 +277,171 @@ TEST(NeighborIndex, ConcurrentSearchesAgree) {
   }
   for (auto& th : threads) th.join();
   for (int t = 0; t < 4; ++t) EXPECT_EQ(mismatches[t], 0) << "thread " << t;
+}
+
+// Deterministic rows in dim 7 (odd: exercises the kernels' tails), with near-ties.
+std::vector<double> SnapshotRow(int i, size_t dim) {
+  std::vector<double> x(dim);
+  for (size_t j = 0; j < dim; ++j) {
+    x[j] = std::sin(0.731 * i + 1.7 * static_cast<double>(j)) + 0.001 * (i % 13);
+  }
+  return x;
+}
+
+Label SnapshotLabel(int i) { return i % 3 == 0 ? Label::kPositive : Label::kNegative; }
+
+void ExpectSameNeighbors(const std::vector<Neighbor>& a, const std::vector<Neighbor>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t r = 0; r < a.size(); ++r) {
+    EXPECT_EQ(a[r].id, b[r].id) << "rank " << r;
+    EXPECT_EQ(a[r].index, b[r].index) << "rank " << r;
+    EXPECT_EQ(a[r].distance, b[r].distance) << "rank " << r;  // bit for bit
+    EXPECT_EQ(a[r].label, b[r].label) << "rank " << r;
+  }
+}
+
+class NeighborSnapshot : public ::testing::TestWithParam<MetricKind> {};
+
+TEST_P(NeighborSnapshot, SeesOnlyItsPrefixAndSearchesLikeAFreshIndex) {
+  const Metric metric{GetParam(), 2.0};
+  constexpr size_t kDim = 7;
+  constexpr size_t kB = NeighborIndex::kBlockRows;
+  const std::vector<size_t> cuts = {1, 11, kB - 1, kB, kB + 1, kB + 300};
+  const size_t total = 2 * kB + 500;  // > 2 blocks after the last snapshot
+  NeighborIndex index(metric, kDim);
+  std::vector<NeighborIndex> snapshots;
+  for (size_t i = 0; i < total; ++i) {
+    if (std::find(cuts.begin(), cuts.end(), i) != cuts.end()) snapshots.push_back(index.Snapshot());
+    ASSERT_TRUE(index.Add(1000 + static_cast<int64_t>(i), SnapshotRow(static_cast<int>(i), kDim),
+                          SnapshotLabel(static_cast<int>(i))));
+  }
+  ASSERT_EQ(index.size(), total);
+  ASSERT_EQ(snapshots.size(), cuts.size());
+  const std::vector<std::vector<double>> queries = {SnapshotRow(5, kDim), SnapshotRow(4000, kDim),
+                                                    {1, -2, 3, -4, 5, -6, 7}};
+  for (size_t s = 0; s < cuts.size(); ++s) {
+    const NeighborIndex& snap = snapshots[s];
+    const size_t n = cuts[s];
+    ASSERT_EQ(snap.size(), n);
+    EXPECT_EQ(snap.dim(), kDim);
+    EXPECT_EQ(snap.metric(), metric);
+    NeighborIndex fresh(metric, kDim);
+    for (size_t i = 0; i < n; ++i) {
+      const auto x = SnapshotRow(static_cast<int>(i), kDim);
+      ASSERT_TRUE(fresh.Add(1000 + static_cast<int64_t>(i), x, SnapshotLabel(static_cast<int>(i))));
+      ASSERT_EQ(snap.id(i), 1000 + static_cast<int64_t>(i));
+      ASSERT_EQ(snap.label(i), SnapshotLabel(static_cast<int>(i)));
+      ASSERT_TRUE(std::equal(x.begin(), x.end(), snap.row(i).begin(), snap.row(i).end()));
+    }
+    for (const auto& q : queries) {
+      for (int k : {1, 11}) {
+        if (static_cast<size_t>(k) > n) continue;
+        auto a = snap.Search(q, k);
+        auto b = fresh.Search(q, k);
+        ASSERT_TRUE(a && b);
+        ExpectSameNeighbors(*a, *b);
+        for (const Neighbor& nb : *a) EXPECT_LT(nb.index, n);
+      }
+    }
+    // A snapshot refuses k beyond its own prefix, not the original's size.
+    EXPECT_FALSE(snap.Search(queries[0], static_cast<int>(n) + 1));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(CosineAndEuclidean, NeighborSnapshot,
+                         ::testing::Values(MetricKind::kCosine, MetricKind::kEuclidean));
+
+TEST(NeighborSnapshot, CopiesAppendIndependently) {
+  // Copy on write: a copy and its original both appending must not overwrite each other's
+  // rows in the shared partial block.
+  NeighborIndex a(Metric{MetricKind::kEuclidean, 2.0}, 3);
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(a.Add(i, SnapshotRow(i, 3), Label::kNegative));
+  NeighborIndex b = a.Snapshot();
+  NeighborIndex c(a);
+  ASSERT_TRUE(b.Add(100, std::vector<double>{1, 1, 1}, Label::kPositive));
+  ASSERT_TRUE(a.Add(200, std::vector<double>{2, 2, 2}, Label::kNegative));
+  ASSERT_TRUE(c.Add(300, std::vector<double>{3, 3, 3}, Label::kPositive));
+  EXPECT_EQ(a.id(5), 200);
+  EXPECT_EQ(b.id(5), 100);
+  EXPECT_EQ(c.id(5), 300);
+  EXPECT_EQ(a.row(5)[0], 2.0);
+  EXPECT_EQ(b.row(5)[0], 1.0);
+  EXPECT_EQ(c.row(5)[0], 3.0);
+  for (const NeighborIndex* x : {&a, &b, &c}) {
+    ASSERT_EQ(x->size(), 6u);
+    for (int i = 0; i < 5; ++i) EXPECT_EQ(x->id(i), i);
+  }
+  NeighborIndex moved = std::move(b);
+  EXPECT_EQ(moved.size(), 6u);
+  EXPECT_EQ(moved.id(5), 100);
+}
+
+TEST(NeighborSnapshot, CosineDistancesEqualOneContiguousEigenProduct) {
+  // The blocked search computes the same dots, bit for bit, as the former single Eigen
+  // matrix-vector product over all n contiguous normalised rows.
+  constexpr size_t kDim = 9;
+  const size_t n = 2 * NeighborIndex::kBlockRows + 1;  // a last block of one row
+  NeighborIndex index(Metric{}, kDim);
+  std::vector<double> normalized;
+  for (size_t i = 0; i < n; ++i) {
+    const auto x = SnapshotRow(static_cast<int>(i), kDim);
+    ASSERT_TRUE(index.Add(static_cast<int64_t>(i), x, Label::kNegative));
+    double acc = 0.0;
+    for (double v : x) acc += v * v;
+    const double norm = std::sqrt(acc);
+    for (double v : x) normalized.push_back(v / norm);
+  }
+  std::vector<double> q = SnapshotRow(77, kDim);
+  q[0] += 0.25;
+  double acc = 0.0;
+  for (double v : q) acc += v * v;
+  std::vector<double> qn;
+  for (double v : q) qn.push_back(v / std::sqrt(acc));
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+      rows(normalized.data(), static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(kDim));
+  const Eigen::Map<const Eigen::VectorXd> qv(qn.data(), static_cast<Eigen::Index>(kDim));
+  const Eigen::VectorXd dots = rows * qv;
+  auto all = index.Search(q, static_cast<int>(n));
+  ASSERT_TRUE(all);
+  for (const Neighbor& nb : *all) {
+    const double expect =
+        std::clamp(1.0 - dots[static_cast<Eigen::Index>(nb.index)], 0.0, 2.0);
+    ASSERT_EQ(nb.distance, expect) << "row " << nb.index;
+  }
+}
+
+TEST(NeighborSnapshot, SearchesWhileTheOriginalKeepsAdding) {
+  constexpr size_t kDim = 8;
+  NeighborIndex index(Metric{}, kDim);
+  for (int i = 0; i < 1000; ++i) ASSERT_TRUE(index.Add(i, SnapshotRow(i, kDim), SnapshotLabel(i)));
+  const NeighborIndex snap = index.Snapshot();
+  const auto q = SnapshotRow(3, kDim);
+  const auto reference = snap.Search(q, 11);
+  ASSERT_TRUE(reference);
+  std::vector<int> mismatches(2, 0);
+  std::vector<std::thread> readers;
+  for (int t = 0; t < 2; ++t) {
+    readers.emplace_back([&, t] {
+      for (int r = 0; r < 200; ++r) {
+        auto got = snap.Search(q, 11);
+        if (!got || got->size() != reference->size()) {
+          ++mismatches[t];
+          continue;
+        }
+        for (size_t j = 0; j < got->size(); ++j) {
+          if ((*got)[j].index != (*reference)[j].index ||
+              (*got)[j].distance != (*reference)[j].distance) {
+            ++mismatches[t];
+          }
+        }
+      }
+    });
+  }
+  for (int i = 1000; i < 3000; ++i) ASSERT_TRUE(index.Add(i, SnapshotRow(i, kDim), SnapshotLabel(i)));
+  for (auto& th : readers) th.join();
+  for (int t = 0; t < 2; ++t) EXPECT_EQ(mismatches[t], 0) << "thread " << t;
+  EXPECT_EQ(snap.size(), 1000u);
+  EXPECT_EQ(index.size(), 3000u);
 }
 
 }  // namespace
