@@ -35,6 +35,10 @@ void AddServeCommand(CLI::App& app, int* exit_code) {
     std::string store, config, bind, token, web_dir;
     int port = -1;
     bool allow_remote = false;
+    // Capture mode (RTDE): trigger -> record -> decide, each trial submitted to capture_task.
+    std::string capture_robot, capture_task, capture_trigger = "bit:0";
+    double capture_seconds = 2.0, capture_frequency = 500.0, capture_pre_trigger = 0.1;
+    bool capture_tare = false;
   };
   auto args = std::make_shared<Args>();
   cmd->add_option("--store", args->store, "SQLite trial store (created if missing), e.g. cell.db")->required();
@@ -43,6 +47,20 @@ void AddServeCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--bind", args->bind, "address to listen on (default 127.0.0.1)");
   cmd->add_flag("--allow-remote", args->allow_remote, "allow binding a non-loopback address");
   cmd->add_option("--token", args->token, "bearer token for label endpoints (or FV_TOKEN, or the config)");
+  cmd->add_option("--capture-robot", args->capture_robot,
+                  "capture mode: record each insertion from this UR robot over RTDE (HOST[:PORT]) "
+                  "and decide it (docs/SERVICE.md)");
+  cmd->add_option("--capture-task", args->capture_task, "task the captured trials go to (default: the first)");
+  cmd->add_option("--capture-trigger", args->capture_trigger,
+                  "what starts a trial: bit:N (digital output / bit register the robot program sets), "
+                  "register:N, force:THRESH_N or call")
+      ->capture_default_str();
+  cmd->add_option("--capture-seconds", args->capture_seconds, "trial length, s")->capture_default_str();
+  cmd->add_option("--capture-frequency", args->capture_frequency, "RTDE rate, Hz (e-series <= 500)")
+      ->capture_default_str();
+  cmd->add_option("--capture-pre-trigger", args->capture_pre_trigger, "force trigger: samples kept before it, s")
+      ->capture_default_str();
+  cmd->add_flag("--capture-tare", args->capture_tare, "subtract the pre-trigger mean force");
   cmd->callback([args, exit_code] {
     ServiceOptions options;
     if (!args->config.empty()) {
@@ -75,6 +93,30 @@ void AddServeCommand(CLI::App& app, int* exit_code) {
     if (auto s = (*service)->Start(); !s) {
       *exit_code = ReportError(s.error());
       return;
+    }
+    if (!args->capture_robot.empty()) {
+      rtde::CaptureOptions capture;
+      auto endpoint = rtde::ParseEndpoint(args->capture_robot);
+      auto trigger = rtde::ParseTrigger(args->capture_trigger);
+      if (!endpoint || !trigger) {
+        *exit_code = ReportError(!endpoint ? endpoint.error() : trigger.error());
+        return;
+      }
+      capture.robot = *endpoint;
+      capture.recorder.trigger = *trigger;
+      capture.recorder.duration_s = args->capture_seconds;
+      capture.recorder.frequency_hz = args->capture_frequency;
+      capture.recorder.pre_trigger_s = args->capture_pre_trigger;
+      capture.recorder.tare = args->capture_tare;
+      capture.recorder.trace_id = "capture";
+      capture.trigger_timeout = std::chrono::hours(24);  // a cell may idle between insertions
+      const std::string task = args->capture_task.empty() ? options.tasks.front().name : args->capture_task;
+      if (auto s = (*service)->StartCapture(std::move(capture), task); !s) {
+        *exit_code = ReportError(s.error());
+        return;
+      }
+      std::printf("forceverify serve: capturing from %s (trigger %s) into task '%s'\n",
+                  endpoint->ToString().c_str(), trigger->ToString().c_str(), task.c_str());
     }
     std::printf("forceverify serve: listening on http://%s:%d/ (store %s, %zu task(s))\n", options.bind.c_str(),
                 (*service)->port(), args->store.c_str(), options.tasks.size());

@@ -23,6 +23,7 @@
 #include <string_view>
 #include <vector>
 
+#include "forceverify/rtde/capture.h"
 #include "forceverify/status.h"
 #include "forceverify/store.h"
 #include "forceverify/verifier.h"
@@ -106,6 +107,25 @@ class Service {
   void Wait();
   void Stop();
   int port() const;  // the bound port (after Start)
+
+  // Decides one trial of `task` in process, exactly as POST /v1/tasks/{task}/trials does
+  // (validated against the task's rate, length and sample bound; stored; counted; on the
+  // dashboard). For in-process sources such as RTDE capture. Thread-safe.
+  struct Submitted {
+    int64_t trial_id = 0;
+    Decision decision;
+    bool verify_required = true;  // verdict uncertain: run the height check, then post the label
+  };
+  Result<Submitted> Submit(std::string_view task, Trace trace);
+
+  // Capture mode: records trial after trial from a UR robot over RTDE (rtde::CaptureLoop:
+  // trigger -> record -> decide) and submits each to `task`. `on_trial` (may be empty) is
+  // called on the capture thread with each result, or with the error that ended the stream
+  // after the reconnects (then capture stops; the HTTP API keeps serving). The robot
+  // program reads the verdict with GET /v1/tasks/{task}/trials?limit=1 (docs/SERVICE.md).
+  // NotFound for an unknown task, Conflict when capture already runs. Stopped by Stop().
+  Status StartCapture(rtde::CaptureOptions options, std::string task,
+                      std::function<void(const Result<Submitted>&)> on_trial = {});
 
  private:
   struct Impl;

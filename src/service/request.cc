@@ -281,4 +281,35 @@ std::string ErrorBody(std::string_view code, std::string_view message) {
 
 std::string ErrorBody(const Error& error) { return ErrorBody(ErrorCodeName(error.code), error.message); }
 
+Status ValidateTrace(const Trace& trace, const TaskConfig& task, int64_t expected_samples) {
+  if (!(std::fabs(trace.sample_rate_hz - task.sample_rate_hz) <= 1e-9 * task.sample_rate_hz)) {
+    return InvalidArgument(fmt::format("trace '{}': {:g} Hz, but task '{}' takes {:g} Hz", trace.id,
+                                       trace.sample_rate_hz, task.name, task.sample_rate_hz));
+  }
+  const int64_t n = static_cast<int64_t>(trace.num_samples());
+  if (n == 0) return InvalidArgument(fmt::format("trace '{}': no samples", trace.id));
+  if (expected_samples > 0 && n != expected_samples) {
+    return InvalidArgument(fmt::format("trace '{}': {} samples, but task '{}' takes {}", trace.id, n,
+                                       task.name, expected_samples));
+  }
+  if (!trace.Channel(task.verifier.features.axis)) {
+    return InvalidArgument(fmt::format("trace '{}': no channel '{}' (the task's feature axis)", trace.id,
+                                       AxisName(task.verifier.features.axis)));
+  }
+  for (size_t c = 0; c < trace.channels.size(); ++c) {
+    const std::vector<double>& values = trace.channels[c];
+    if (values.size() != static_cast<size_t>(n)) {
+      return InvalidArgument(fmt::format("trace '{}': channel '{}' has {} samples, the others {}", trace.id,
+                                         trace.channel_names[c], values.size(), n));
+    }
+    for (size_t i = 0; i < values.size(); ++i) {
+      if (!std::isfinite(values[i]) || std::fabs(values[i]) > task.max_abs_sample) {
+        return InvalidArgument(fmt::format("trace '{}': {}[{}] = {:g}: not finite or above {:g}", trace.id,
+                                           trace.channel_names[c], i, values[i], task.max_abs_sample));
+      }
+    }
+  }
+  return {};
+}
+
 }  // namespace forceverify::service

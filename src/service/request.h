@@ -29,6 +29,11 @@ inline constexpr size_t kMaxChannels = 32;
 Result<Trace> ParseSubmitBody(std::string_view body, const TaskConfig& task,
                               int64_t expected_samples);
 
+// The checks ParseSubmitBody applies, for a Trace from an in-process source (capture):
+// the task's rate, `expected_samples` when > 0, the feature axis present, every sample
+// finite with |x| <= max_abs_sample. InvalidArgument naming the channel and index.
+Status ValidateTrace(const Trace& trace, const TaskConfig& task, int64_t expected_samples);
+
 // POST /v1/trials/{id}/label body: {"label": "positive"|"negative"|true|false|1|0,
 //   "source": "height_check"|"operator"|"import"|"simulator" (default height_check),
 //   "note": "<= 256 chars"}.

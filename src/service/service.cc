@@ -53,6 +53,7 @@ json LabelJson(const std::optional<StoredLabel>& l) {
 
 struct Service::Impl {
   ServiceOptions options;
+  std::unique_ptr<rtde::CaptureLoop> capture;  // capture mode (StartCapture), else null
   std::optional<TrialStore> store;
   std::vector<std::unique_ptr<CellTask>> tasks;
   std::map<std::string, StaticFile> files;  // URL path -> content, loaded at startup
@@ -420,8 +421,45 @@ void Service::Wait() {
   s.done_cv.wait(lock, [&s] { return s.done; });
 }
 
+Result<Service::Submitted> Service::Submit(std::string_view task_name, Trace trace) {
+  CellTask* task = impl_->FindTask(task_name);
+  if (!task) return NotFound(fmt::format("task '{}': not served", task_name));
+  if (auto s = service::ValidateTrace(trace, task->config(), task->expected_samples()); !s) {
+    return std::unexpected(s.error());
+  }
+  auto result = task->Submit(std::move(trace));
+  if (!result) return std::unexpected(result.error());
+  return Submitted{result->trial_id, std::move(result->decision), result->verify_required};
+}
+
+Status Service::StartCapture(rtde::CaptureOptions options, std::string task,
+                             std::function<void(const Result<Submitted>&)> on_trial) {
+  if (!impl_->FindTask(task)) return NotFound(fmt::format("capture: task '{}': not served", task));
+  if (impl_->capture && impl_->capture->running()) return Conflict("capture: already running");
+  Impl* impl = impl_.get();
+  auto loop = std::make_unique<rtde::CaptureLoop>(
+      std::move(options), [this, impl, task, on_trial](Result<rtde::Capture> capture) {
+        Result<Submitted> submitted =
+            capture ? Submit(task, std::move(capture->trace))
+                    : Result<Submitted>(std::unexpected(capture.error()));
+        if (submitted) {
+          impl->Log(fmt::format("capture: trial {} of task '{}': {} ({}/{} positive votes){}",
+                                submitted->trial_id, task, VerdictName(submitted->decision.verdict),
+                                submitted->decision.positive_votes, submitted->decision.k,
+                                submitted->verify_required ? ", verify" : ""));
+        } else {
+          impl->Log(fmt::format("capture: task '{}': {}", task, submitted.error().ToString()));
+        }
+        if (on_trial) on_trial(submitted);
+      });
+  if (auto s = loop->Start(); !s) return s;
+  impl_->capture = std::move(loop);
+  return {};
+}
+
 void Service::Stop() {
   if (!impl_) return;
+  if (impl_->capture) impl_->capture->Stop();
   impl_->server.stop();
   std::lock_guard lock(impl_->thread_mu);
   if (impl_->thread.joinable()) impl_->thread.join();
