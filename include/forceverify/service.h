@@ -31,22 +31,12 @@
 namespace forceverify {
 
 // One insertion task served by the process.
-// VerifierOptions with the cell's default rule (see TaskConfig::verifier).
-inline VerifierOptions CellVerifierDefaults() {
-  VerifierOptions options;
-  options.rule = "distance:q=0.9+lvalue:100";
-  return options;
-}
-
 struct TaskConfig {
   // URL-safe name, 1..64 of [A-Za-z0-9_.-]; the task's name in the store.
   std::string name = "default";
-  // The cell's verifier. Its rule defaults to the gate docs/GATES.md recommends for a cell
-  // that must not trade false negatives for verifications: distance rejection (q = 0.9) on
-  // top of the paper's l = 100 %; on the simulated cell it keeps the paper's verification
-  // count (+1-6 %) and removes 83-100 % of its false positives. The library's own default
-  // (VerifierOptions::rule) stays the paper's "lvalue:100" so experiments reproduce the paper.
-  VerifierOptions verifier = CellVerifierDefaults();
+  // The cell's verifier; its rule stays the paper's "lvalue:100" (docs/GATES.md says why the
+  // better-scoring distance gate is not the default yet: its calibration is O(n^2) per refit).
+  VerifierOptions verifier;
   // Every submitted trace must have this sample rate (relative tolerance 1e-9), Hz, > 0.
   double sample_rate_hz = 500.0;
   // Samples per trace; 0 = adopt the length of the task's first stored trial (or of the
