@@ -90,6 +90,18 @@ struct TrialStore::Impl {
     return t;
   }
 
+  // NotFound naming the store when no trial has id `trial_id`.
+  Status CheckTrialExists(int64_t trial_id) {
+    auto exists = Prep("SELECT 1 FROM trials WHERE id = ?");
+    if (!exists) return std::unexpected(exists.error());
+    (*exists)->Bind(1, trial_id);
+    auto row = (*exists)->Step();
+    if (!row) return std::unexpected(row.error());
+    (*exists)->Reset();
+    if (!*row) return NotFound(fmt::format("{}: no trial with id {}", Where(), trial_id));
+    return {};
+  }
+
   Result<std::optional<StoredLabel>> CurrentLabel(int64_t trial_id) {
     auto st = Prep("SELECT label, source, time_unix_ms, note FROM labels WHERE trial_id = ?");
     if (!st) return std::unexpected(st.error());
@@ -707,13 +719,7 @@ Status TrialStore::RecordLabel(int64_t trial_id, Label label, LabelSource source
   FV_TRY(impl_->CheckWritable());
   Transaction tx(impl_->c);
   FV_TRY(tx.Begin());
-  auto exists = impl_->Prep("SELECT 1 FROM trials WHERE id = ?");
-  if (!exists) return std::unexpected(exists.error());
-  (*exists)->Bind(1, trial_id);
-  auto row = (*exists)->Step();
-  if (!row) return std::unexpected(row.error());
-  (*exists)->Reset();
-  if (!*row) return NotFound(fmt::format("{}: no trial with id {}", impl_->Where(), trial_id));
+  FV_TRY(impl_->CheckTrialExists(trial_id));
   auto current = impl_->CurrentLabel(trial_id);
   if (!current) return std::unexpected(current.error());
   if (*current) {
@@ -739,13 +745,7 @@ Status TrialStore::CorrectLabel(int64_t trial_id, Label label, LabelSource sourc
   FV_TRY(impl_->CheckWritable());
   Transaction tx(impl_->c);
   FV_TRY(tx.Begin());
-  auto exists = impl_->Prep("SELECT 1 FROM trials WHERE id = ?");
-  if (!exists) return std::unexpected(exists.error());
-  (*exists)->Bind(1, trial_id);
-  auto row = (*exists)->Step();
-  if (!row) return std::unexpected(row.error());
-  (*exists)->Reset();
-  if (!*row) return NotFound(fmt::format("{}: no trial with id {}", impl_->Where(), trial_id));
+  FV_TRY(impl_->CheckTrialExists(trial_id));
   auto current = impl_->CurrentLabel(trial_id);
   if (!current) return std::unexpected(current.error());
   std::optional<Label> old;
